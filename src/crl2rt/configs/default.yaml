@@ -1,0 +1,100 @@
+# crl2rt default configuration. Every value the code uses lives here; the schema, valid ranges
+# and the source of each default are in src/crl2rt/config.py. Sources:
+#   [paper] CRL2RT paper  [flappy] Purdue Flappy simulator  [lit] published result
+#   [calibrated] fitted to the paper's Table 11  [assumed] our choice  [derived] from a benchmark
+seed: 0
+
+plant:
+  inertia:                 # per-wing mass matrix, Eq. 11                         [flappy]
+    J_WYY: 4.67e-9         # wing about its span axis, at the pivot   kg m^2
+    J_WZZ: 5.95e-8         # wing about the stroke axis               kg m^2
+    J_WYZ: 1.31e-8         # product of inertia                       kg m^2
+    J_MZZ: 1.70e-7         # arm + reflected rotor                    kg m^2
+  motor:
+    const_motor: 0.1       # N m at |action| = 1, Eq. 2                           [calibrated]
+  aero:                    # quasi-steady blade element, fixed bench              [flappy]
+    rho: 1.18              # air density kg/m^3                                   [lit]
+    wing_length: 0.07      # R, m
+    mean_chord: 0.021212   # c-bar, m
+    r22: 0.28420           # non-dimensional 2nd area moment
+    r33: 0.20583           # non-dimensional 3rd area moment
+    z_cp2: 0.24635         # non-dimensional moment for the pitch (feathering) torque
+    z_rd: 1.17455          # non-dimensional moment for rotational damping
+    cn_coeffs: [1.8, 1.95, 1.5]              # C_N = a sin2α cosα + b sinα − c cos2α sinα
+    dcp_coeffs: [0.46, 0.332, 0.037, 0.013]  # d_cp = d0 − d1 cosα − d3 cos3α − d5 cos5α
+    rot_damping_coeff: 5.0                   # rotational damping coefficient
+  tandem:                  # Eqs. 12-15: T = (1 + C_tandem) T_wing
+    mean_fore: -0.14       # cycle-mean at 180° counter-stroking, forewings   [lit: Sun & Lan 2004]
+    mean_hind: -0.16       # same, hindwings                                  [lit: Sun & Lan 2004]
+    unsteady_gain: 0.1     # amplitude of the partner-dependent part          [assumed]
+    phi_ref_deg: 60.0      # angle scale of the coupling term                 [assumed]
+    kappa_max: 2.0         # soft saturation of the coupling term             [assumed]
+  membrane:                # viscoelastic tensioned membrane T_VTM
+    theta_lim: 0.785       # pitch stop, rad                                  [flappy]
+    k_m: 1.0e-4            # membrane stiffness inside the stop, N m/rad      [assumed]
+    c_m: 1.0e-9            # membrane damping, N m s/rad                      [assumed]
+    k_s: 0.05              # stop stiffness, N m/rad                          [assumed]
+    c_s: 1.0e-5            # stop damping, N m s/rad                          [assumed]
+    smooth_width: 0.01     # width of the C1 step that engages the stop, rad  [assumed]
+  yaw:                     # yaw mechanism T_YAW, Load 2 only                  [assumed]
+    bias_rad: 0.12         # bias-spring neutral, +left / -right, rad
+    k_bias: 5.0e-3         # bias-spring stiffness, N m/rad
+    contact_rad: 0.5       # shifted stop on the side opposite the bias, rad
+    k_contact: 0.05        # contact stiffness, N m/rad
+    c_contact: 1.0e-5      # contact damping, N m s/rad
+
+condition:                 # overlaid by configs/conditions/<name>.yaml        [paper, Table 5]
+  name: load1-60hz
+  frequency_hz: 60.0
+  yaw_mechanism: false
+
+reference:                 # CPG, Eq. 1, and the amplitude sampling rule       [paper]
+  phases_deg: [0.0, 0.0, 180.0, 180.0]   # hindwings counter-stroke the forewings [assumed]
+  amplitude_nominal_deg: 60.0
+  amplitude_min_deg: 45.0
+  amplitude_max_deg: 75.0
+  amplitude_step_deg: 2.5
+  amplitude_sd_deg: 10.0
+  p_nominal: 0.5           # probability of the nominal amplitude at each draw
+  amplitude_hold_s: 0.5    # a new draw every hold, applied at the next upward zero crossing [assumed]
+
+task:
+  history: 7               # M in Eq. 76                                       [paper]
+  horizon: 3               # H in Eq. 76                                       [paper]
+  cost_scale: 0.15915494309189535   # λ = 1/(2π): 90° error on all four wings costs 1 [assumed]
+  damage_deg: 90.0         # |E| beyond this hits the support                  [paper]
+  angle_scale_rad: 1.5707963267948966   # angles divided by this before the network [assumed]
+
+sim:
+  dt: 0.0005               # zero-order-hold step, s                           [paper]
+  integrator: fast         # fast (fixed-step Radau IIA, numba) | radau (SciPy reference)
+  substeps: 16             # fast integrator substeps per dt                   [derived: bench plant]
+  newton_tol: 1.0e-7       # scaled Newton increment norm for convergence
+  newton_max_iter: 10
+  radau_rtol: 1.0e-8       # SciPy reference tolerances
+  radau_atol: 1.0e-10
+
+controllers:
+  pid:                     # Table 2
+    kp: 0.48
+    ki: 2.0e-5
+    kd: 7.0e-4
+    integral_limit: 50.0   # rad s                                             [assumed]
+  apid:                    # Table 3, MIT rule
+    kp: 0.576
+    ki: 2.4e-5
+    kd: 8.4e-4
+    integral_limit: 50.0
+    learning_rate: 5.0e-6
+    gain_max_factor: 10.0  # each gain stays in [0, factor x initial]          [assumed]
+  mrac:                    # Table 4 feedback gains; AR plant model by RLS      [assumed]
+    kp: 0.576
+    ki: 2.4e-5
+    kd: 8.4e-4
+    integral_limit: 50.0
+    ar_order: 2
+    forgetting: 0.999
+    rls_init_cov: 1000.0
+    model_pole: 0.0        # reference model y_m[k+1] = p y_m[k] + (1 - p) r[k+1]
+    feedforward_gain: 0.5
+    b_min: 1.0e-4

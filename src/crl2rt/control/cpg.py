@@ -1,0 +1,119 @@
+"""The reference: CPG flap commands (Eq. 1) with the paper's amplitude sampling rule.
+
+phi_exp,i(t) = A_i sin(2 pi f t + phase_i). Every ``amplitude_hold_s`` a new amplitude is drawn
+(with probability ``p_nominal`` the nominal 60 deg, else from {45, 47.5, ..., 75} deg weighted
+by a normal pdf around the nominal) and each wing adopts it at its next upward zero crossing,
+so the command stays continuous. The generator runs ``lookahead`` steps ahead so the state can
+carry future commands (Eq. 76); it is seeded, and sequential in the step index.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crl2rt.config import Config
+
+N_WINGS = 4
+
+
+def amplitude_table(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
+    """The discrete amplitudes (rad) and their draw probabilities, nominal mass included."""
+    r = cfg.reference
+    n = int(round((r.amplitude_max_deg - r.amplitude_min_deg) / r.amplitude_step_deg)) + 1
+    values_deg = r.amplitude_min_deg + r.amplitude_step_deg * np.arange(n)
+    pdf = np.exp(-0.5 * ((values_deg - r.amplitude_nominal_deg) / r.amplitude_sd_deg) ** 2)
+    probs = (1.0 - r.p_nominal) * pdf / pdf.sum()
+    nominal = np.isclose(values_deg, r.amplitude_nominal_deg)
+    if nominal.any():
+        probs[nominal] += r.p_nominal
+        return np.radians(values_deg), probs
+    return (np.radians(np.append(values_deg, r.amplitude_nominal_deg)),
+            np.append(probs, r.p_nominal))
+
+
+class CPG:
+    """Seeded reference generator; ``window`` holds commands for steps k .. k + lookahead."""
+
+    def __init__(self, cfg: Config, seed: int | None = None, lookahead: int | None = None) -> None:
+        self.dt = cfg.sim.dt
+        self.freq = cfg.condition.frequency_hz
+        self.phases = np.radians(np.asarray(cfg.reference.phases_deg, dtype=np.float64))
+        self._phase_cycles = self.phases / (2 * math.pi)
+        self.hold_steps = max(1, int(round(cfg.reference.amplitude_hold_s / self.dt)))
+        self.values, self.probs = amplitude_table(cfg)
+        self.nominal = math.radians(cfg.reference.amplitude_nominal_deg)
+        self.lookahead = max(1, cfg.task.horizon if lookahead is None else lookahead)
+        self._seed = cfg.seed if seed is None else seed
+        self._ring = np.zeros((2 * (self.lookahead + 1), N_WINGS))  # doubled ring: window is a slice
+        self._amp = np.zeros(N_WINGS)
+        self._pending = np.full(N_WINGS, np.nan)
+        self._cycle_prev = np.zeros(N_WINGS)
+        self._scratch = np.zeros(N_WINGS)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Back to step 0; a new ``seed`` changes the amplitude draws."""
+        if seed is not None:
+            self._seed = seed
+        self.rng = np.random.default_rng(self._seed)
+        self._amp[:] = self._draw()
+        self._pending[:] = np.nan
+        self._cycle_prev[:] = self._phase_cycles - 1e-12
+        self.step = 0
+        self._head = 0
+        self._generated = -1
+        for _ in range(self.lookahead + 1):
+            self._generate_next()
+
+    def _draw(self) -> float:
+        return float(self.rng.choice(self.values, p=self.probs))
+
+    def _generate_next(self) -> None:
+        n = self._generated + 1
+        if n > 0 and n % self.hold_steps == 0:
+            self._pending[:] = self._draw()
+        cycle = self._scratch  # cycles elapsed, per wing
+        cycle.fill(self.freq * n * self.dt)
+        cycle += self._phase_cycles
+        for i in range(N_WINGS):
+            # an upward zero crossing: the cycle count passed an integer since the last step
+            if math.floor(cycle[i]) > math.floor(self._cycle_prev[i]) and not math.isnan(
+                    self._pending[i]):
+                self._amp[i] = self._pending[i]
+                self._pending[i] = math.nan
+            self._cycle_prev[i] = cycle[i]
+        slot = n % (self.lookahead + 1)
+        row = self._ring[slot]
+        np.multiply(cycle, 2 * math.pi, out=row)
+        np.sin(row, out=row)
+        row *= self._amp
+        self._ring[slot + self.lookahead + 1] = row
+        self._generated = n
+
+    def advance(self) -> None:
+        """Move to the next step (generates one more command at the far end)."""
+        self.step += 1
+        self._head = self.step % (self.lookahead + 1)
+        self._generate_next()
+
+    @property
+    def window(self) -> np.ndarray:
+        """Commands for steps k .. k + lookahead, rad, shape (lookahead + 1, 4): a view."""
+        return self._ring[self._head : self._head + self.lookahead + 1]
+
+    @property
+    def current(self) -> np.ndarray:
+        """phi_exp at the current step (rad, a view)."""
+        return self._ring[self._head]
+
+    @property
+    def next(self) -> np.ndarray:
+        """phi_exp at the next step (rad, a view)."""
+        return self._ring[self._head + 1]
+
+    @property
+    def amplitudes(self) -> np.ndarray:
+        """The amplitudes in force at the far end of the window (rad)."""
+        return self._amp.copy()

@@ -1,0 +1,28 @@
+"""One exception hierarchy for crl2rt: every error the package raises on purpose is a Crl2rtError."""
+
+from __future__ import annotations
+
+
+class Crl2rtError(Exception):
+    """Base class of every deliberate crl2rt error."""
+
+
+class ConfigError(Crl2rtError, ValueError):
+    """A configuration value is unknown, of the wrong type or out of range.
+
+    The message always names the key (dotted path), the bad value and what is valid.
+    """
+
+    def __init__(self, key: str, value: object, valid: str) -> None:
+        self.key = key
+        self.value = value
+        self.valid = valid
+        super().__init__(f"config key '{key}': got {value!r}; {valid}")
+
+
+class PlantInputError(Crl2rtError, ValueError):
+    """An action handed to the plant cannot be integrated (wrong shape or non-finite)."""
+
+
+class SimulationError(Crl2rtError, RuntimeError):
+    """The integrator failed to advance the plant (no convergence, non-finite state)."""

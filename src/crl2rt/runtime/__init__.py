@@ -1,0 +1,1 @@
+"""Closed-loop runners that wire plant and controllers in one process."""

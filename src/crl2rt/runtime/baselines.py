@@ -1,0 +1,64 @@
+"""The classical baselines matrix: PID, APID, MRAC alone on the six operating conditions.
+
+Cells run in a process pool (one per core by default); results carry the paper's Table 11
+"Traditional Control" figure beside ours.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from crl2rt.config import load_config
+from crl2rt.paper import CONDITIONS, CONTROLLERS, paper_traditional_cost
+from crl2rt.runtime.classical import run_classical
+
+
+@dataclass
+class BaselineResult:
+    condition: str
+    controller: str
+    cost: float
+    paper_cost: float
+    ratio_to_paper: float
+    damage_events: int
+    steps: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def run_cell(condition: str, controller: str, steps: int, integrator: str | None,
+             overrides: dict[str, Any]) -> BaselineResult:
+    """One (condition, controller) cell."""
+    cfg = load_config(condition=condition, overrides=overrides)
+    run = run_classical(cfg, controller, steps, integrator)
+    paper = paper_traditional_cost(controller, condition)
+    cost = run.cost_last_quarter()
+    return BaselineResult(condition, controller, cost, paper, cost / paper, run.damage_events,
+                          run.steps)
+
+
+def run_baselines(steps: int, conditions=CONDITIONS, controllers=CONTROLLERS,
+                  integrator: str | None = None, overrides: dict[str, Any] | None = None,
+                  workers: int | None = None, on_done=None) -> list[BaselineResult]:
+    """All cells, in the order of ``conditions`` x ``controllers``; ``on_done(result)`` per cell."""
+    cells = [(c, k) for c in conditions for k in controllers]
+    workers = workers or min(len(cells), os.cpu_count() or 1)
+    results: dict[tuple[str, str], BaselineResult] = {}
+    if workers == 1:
+        for cond, ctrl in cells:
+            results[cond, ctrl] = run_cell(cond, ctrl, steps, integrator, overrides or {})
+            if on_done:
+                on_done(results[cond, ctrl])
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(run_cell, c, k, steps, integrator, overrides or {}): (c, k)
+                       for c, k in cells}
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                if on_done:
+                    on_done(results[futures[fut]])
+    return [results[cell] for cell in cells]
