@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -73,7 +73,7 @@ class TandemWingEnv(gym.Env):
     ``info`` holds ``cost``, ``errors`` (the four E_i, rad), ``damage`` and ``time``.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(self, condition: str = "load1-60hz", integrator: str | None = None,
                  config: Config | None = None) -> None:

@@ -6,9 +6,10 @@ Each substep evaluates the analytic Jacobian once, factors the two decoupled New
 Hairer & Wanner, Solving ODEs II, IV.8) and iterates until the scaled increment is below
 ``tol``. The left wings (1, 3) and right wings (2, 4) are dynamically independent, so each
 Newton matrix is factored as two 8x8 blocks. Newton starts from the previous substep's
-collocation polynomial, extrapolated. A substep whose Newton iteration does not converge is retried in halves, down to 1/64
-of the nominal substep; past that the step fails and the caller raises. All work buffers are
-preallocated by :class:`RadauWorkspace`; the compiled kernel allocates nothing.
+collocation polynomial, extrapolated. A substep whose Newton iteration does not converge is
+retried in halves, down to 1/64 of the nominal substep; past that the step fails and the
+caller raises. All work buffers are preallocated by :class:`RadauWorkspace`; the compiled
+kernel allocates nothing.
 """
 
 from __future__ import annotations
@@ -172,7 +173,7 @@ def _substep(x, u, p, h, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, ext
             z[s, j] = acc
         w_r[j] = vi0[0] * z[0, j] + vi0[1] * z[1, j] + vi0[2] * z[2, j]
         w_c[j] = vi1[0] * z[0, j] + vi1[1] * z[1, j] + vi1[2] * z[2, j]
-    for it in range(max_iter):
+    for _ in range(max_iter):
         stats[1] += 1
         for s in range(3):
             for j in range(n):

@@ -1,0 +1,36 @@
+"""The umbrella command: --help everywhere, clear errors for bad arguments."""
+
+from __future__ import annotations
+
+import pytest
+
+from crl2rt.cli.main import main
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["baselines", "--help"], ["bench", "plant", "--help"]])
+def test_help_exits_zero(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 0
+    assert "usage" in capsys.readouterr().out
+
+
+def test_bad_condition_names_the_valid_ones(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["baselines", "--conditions", "load9-99hz"])
+    assert exc.value.code == 2
+    assert "load1-20hz" in capsys.readouterr().err
+
+
+def test_negative_seconds_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        main(["baselines", "--seconds", "-1"])
+    assert "positive" in capsys.readouterr().err
+
+
+def test_bad_config_override_is_a_clear_error(capsys):
+    code = main(["baselines", "--seconds", "0.01", "--conditions", "load1-20hz",
+                 "--controllers", "pid", "--workers", "1",
+                 "--set", "plant.motor.const_motor=-3"])
+    assert code == 2
+    assert "plant.motor.const_motor" in capsys.readouterr().err

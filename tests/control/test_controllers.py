@@ -1,0 +1,96 @@
+"""Classical controllers: clamp, anti-windup, MIT-rule direction, RLS identification, registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crl2rt.control.controllers import CONTROLLERS, make_controller
+from crl2rt.errors import ConfigError
+
+DT = 0.0005
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_output_is_clamped_to_unit_box(cfg, name):
+    ctrl = make_controller(name, cfg.controllers)
+    out = np.empty(4)
+    ref = np.array([3.0, -3.0, 1.0, -1.0])
+    for _ in range(5):
+        ctrl.act(ref, ref, np.zeros(4), DT, out)
+        assert np.all(np.abs(out) <= 1.0)
+    assert out[0] == 1.0 and out[1] == -1.0
+
+
+def test_pid_terms_follow_table_2_gains(cfg):
+    pid = make_controller("pid", cfg.controllers)
+    out = np.empty(4)
+    pid.act(np.full(4, 0.1), np.zeros(4), np.zeros(4), DT, out)  # first call: no derivative
+    g = cfg.controllers.pid
+    assert out[0] == pytest.approx(g.kp * 0.1 + g.ki * 0.1 * DT)
+    pid.act(np.full(4, 0.2), np.zeros(4), np.zeros(4), DT, out)
+    assert out[0] == pytest.approx(g.kp * 0.2 + g.ki * 0.3 * DT + g.kd * 0.1 / DT)
+
+
+def test_integral_does_not_wind_up_while_saturated(cfg):
+    pid = make_controller("pid", cfg.controllers)
+    out = np.empty(4)
+    for _ in range(10_000):
+        pid.act(np.full(4, 5.0), np.zeros(4), np.zeros(4), DT, out)  # saturated at +1
+    assert np.all(pid.core.integral == 0.0)  # frozen while saturated in the error's direction
+    pid.act(np.zeros(4), np.zeros(4), np.full(4, 0.01), DT, out)
+    pid.act(np.zeros(4), np.zeros(4), np.full(4, 0.01), DT, out)
+    assert np.all(out < 0)  # recovers at once: no stored wind-up
+
+
+def test_integral_is_bounded_by_its_limit(cfg):
+    pid = make_controller("pid", cfg.controllers.__class__(
+        pid=cfg.controllers.pid.__class__(kp=0.0, ki=1e-6, kd=0.0, integral_limit=0.01),
+        apid=cfg.controllers.apid, mrac=cfg.controllers.mrac))
+    out = np.empty(4)
+    for _ in range(1000):
+        pid.act(np.full(4, 1.0), np.zeros(4), np.zeros(4), DT, out)
+    assert np.all(pid.core.integral == pytest.approx(0.01))
+
+
+def test_apid_gains_grow_under_persistent_error(cfg):
+    apid = make_controller("apid", cfg.controllers)
+    out = np.empty(4)
+    kp0 = apid.core.kp.copy()
+    for _ in range(1000):
+        apid.act(np.full(4, 0.3), np.zeros(4), np.zeros(4), DT, out)
+    assert np.all(apid.core.kp > kp0)
+    assert np.all(apid.core.ki > cfg.controllers.apid.ki)
+
+
+def test_apid_gains_stay_bounded_and_reset(cfg):
+    apid = make_controller("apid", cfg.controllers)
+    apid.rate = 1e3
+    out = np.empty(4)
+    for _ in range(200):
+        apid.act(np.full(4, 0.5), np.zeros(4), np.zeros(4), DT, out)
+    factor = cfg.controllers.apid.gain_max_factor
+    assert np.all(apid.core.kp <= factor * cfg.controllers.apid.kp + 1e-12)
+    apid.reset()
+    assert np.all(apid.core.kp == cfg.controllers.apid.kp)
+
+
+def test_mrac_identifies_an_arx_plant_by_rls(cfg):
+    mrac = make_controller("mrac", cfg.controllers)
+    a0, a1, b, c = 1.9, -0.95, 0.05, 0.001
+    rng = np.random.default_rng(0)
+    y = np.zeros((3, 4))
+    out = np.empty(4)
+    for k in range(3000):
+        ref = 0.5 * np.sin(2 * np.pi * k / 200) * np.ones(4)
+        mrac.act(ref, ref, y[0], DT, out)
+        applied = np.clip(out + rng.normal(0, 0.05, 4), -1, 1)  # another controller's action
+        mrac.observe(applied)
+        y = np.roll(y, 1, axis=0)
+        y[0] = a0 * y[1] + a1 * y[2] + b * applied + c
+    assert np.allclose(mrac.theta, [a0, a1, b, c], atol=1e-3)
+
+
+def test_unknown_controller_lists_the_registry(cfg):
+    with pytest.raises(ConfigError, match="apid"):
+        make_controller("lqr", cfg.controllers)

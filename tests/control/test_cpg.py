@@ -1,0 +1,65 @@
+"""CPG reference: Eq. 1, the amplitude sampling rule, continuity at switches, seeding."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crl2rt.control.cpg import CPG, amplitude_table
+
+
+def _trace(cfg, steps, seed=0):
+    cpg = CPG(cfg, seed=seed)
+    out = np.empty((steps, 4))
+    for k in range(steps):
+        out[k] = cpg.current
+        cpg.advance()
+    return out
+
+
+def test_amplitude_table_puts_half_the_mass_on_60_degrees(cfg):
+    values, probs = amplitude_table(cfg)
+    assert probs.sum() == pytest.approx(1.0)
+    assert np.degrees(values).min() == pytest.approx(45) and np.degrees(values).max() == pytest.approx(75)
+    nominal = np.isclose(np.degrees(values), 60)
+    assert probs[nominal].sum() > 0.5
+    assert len(values) == 13
+
+
+def test_reference_follows_eq_1_before_any_switch(cfg):
+    cpg = CPG(cfg, seed=0)
+    amp = cpg.amplitudes
+    trace = _trace(cfg, 200)
+    t = np.arange(200) * cfg.sim.dt
+    phases = np.radians(cfg.reference.phases_deg)
+    expected = amp * np.sin(2 * np.pi * 60.0 * t[:, None] + phases)
+    assert np.allclose(trace, expected, atol=1e-12)
+
+
+def test_hindwings_counter_stroke_the_forewings(cfg):
+    trace = _trace(cfg, 100)
+    assert np.allclose(trace[:, 0], -trace[:, 2], atol=1e-12)
+
+
+def test_amplitude_switches_keep_the_reference_continuous(cfg):
+    trace = _trace(cfg, 40_000)  # 20 s: 40 draws
+    max_step = 2 * np.pi * 60.0 * np.radians(75) * cfg.sim.dt
+    assert np.max(np.abs(np.diff(trace, axis=0))) <= max_step * 1.001
+    peaks = np.max(np.abs(trace.reshape(-1, 1000, 4)), axis=1)  # per 0.5 s window
+    assert len(np.unique(np.round(np.degrees(peaks[:, 0]), 1))) > 2
+
+
+def test_window_holds_the_future_commands(cfg):
+    cpg = CPG(cfg, seed=3)
+    window = cpg.window.copy()
+    future = []
+    for _ in range(window.shape[0]):
+        future.append(cpg.current.copy())
+        cpg.advance()
+    assert np.array_equal(window, np.array(future))
+
+
+def test_seed_reproduces_and_reset_restarts(cfg):
+    a, b = _trace(cfg, 5000, seed=11), _trace(cfg, 5000, seed=11)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, _trace(cfg, 5000, seed=12))

@@ -1,0 +1,74 @@
+"""Config loading: every bad key, type or value is a ConfigError naming it; the hash is stable."""
+
+from __future__ import annotations
+
+import pytest
+
+from crl2rt.config import condition_names, load_config, schema_rows
+from crl2rt.errors import ConfigError
+
+
+def test_six_conditions_ship_with_their_frequencies_and_loads():
+    assert condition_names() == ["load1-20hz", "load1-40hz", "load1-60hz",
+                                 "load2-20hz", "load2-40hz", "load2-60hz"]
+    c = load_config(condition="load2-40hz").condition
+    assert (c.frequency_hz, c.yaw_mechanism) == (40.0, True)
+
+
+def test_unknown_key_names_the_key_and_lists_valid_ones():
+    with pytest.raises(ConfigError) as err:
+        load_config(overrides={"sim.integrater": "fast"})
+    assert "sim.integrater" in str(err.value) and "integrator" in str(err.value)
+
+
+def test_wrong_type_names_key_and_value():
+    with pytest.raises(ConfigError, match=r"sim.substeps.*'many'.*integer"):
+        load_config(overrides={"sim.substeps": "many"})
+
+
+def test_out_of_range_value_says_what_is_valid():
+    with pytest.raises(ConfigError, match=r"plant.inertia.J_WYY.*-1.0.*> 0"):
+        load_config(overrides={"plant.inertia.J_WYY": -1.0})
+
+
+def test_bad_choice_lists_valid_choices():
+    with pytest.raises(ConfigError, match=r"radau"):
+        load_config(overrides={"sim.integrator": "euler"})
+
+
+def test_unknown_condition_lists_valid_conditions():
+    with pytest.raises(ConfigError, match="load1-20hz"):
+        load_config(condition="load3-10hz")
+
+
+def test_missing_key_is_an_error(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("seed: 0\n")
+    with pytest.raises(ConfigError, match="is missing"):
+        load_config(path)
+
+
+def test_non_positive_definite_mass_matrix_is_refused():
+    with pytest.raises(ConfigError, match="positive definite"):
+        load_config(overrides={"plant.inertia.J_WYZ": 1e-6})
+
+
+def test_bool_is_not_accepted_as_number():
+    with pytest.raises(ConfigError, match="expected a number"):
+        load_config(overrides={"plant.motor.const_motor": True})
+
+
+def test_hash_is_stable_and_changes_with_any_value():
+    a, b = load_config(), load_config()
+    assert a.hash() == b.hash() and len(a.hash()) == 16
+    assert a.replace(**{"seed": 1}).hash() != a.hash()
+
+
+def test_config_is_frozen(cfg):
+    with pytest.raises(AttributeError):
+        cfg.sim.dt = 1.0
+
+
+def test_every_parameter_has_a_source():
+    rows = schema_rows()
+    assert rows and all(source for _, _, source in rows)
