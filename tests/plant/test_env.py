@@ -58,13 +58,13 @@ def test_reward_is_minus_cost_and_info_has_errors():
 def test_damage_terminates_the_episode():
     env = gym.make(ENV_ID, condition="load1-20hz")
     env.reset(seed=0)
-    for k in range(4000):
+    steps = 0
+    terminated = False
+    while not terminated and steps < 4000:
         _, _, terminated, _, info = env.step(np.full(4, 1.0))  # full torque one way
-        if terminated:
-            break
-    assert terminated and info["damage"]
+        steps += 1
+    assert terminated and info["damage"] and steps < 4000
     assert np.max(np.abs(info["errors"])) > np.radians(90)
-    assert k < 3999
 
 
 def test_non_finite_action_raises():

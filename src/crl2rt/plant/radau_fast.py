@@ -65,6 +65,7 @@ V_CPLX1 = np.ascontiguousarray(V[:, 1])
 VINV_REAL0 = np.ascontiguousarray(VINV[0].real)
 VINV_CPLX1 = np.ascontiguousarray(VINV[1])
 MIN_FRACTION = 1.0 / 64.0
+REUSE_ITERS = 3  # keep the factors while Newton converges this fast
 
 
 class RadauWorkspace:
@@ -146,14 +147,22 @@ def _lu_solve(a: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
 @njit(cache=True)
 def _substep(x, u, p, h, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, extrap, sides,
              jac, a_real, a_cplx, piv_r, piv_c, z, z_prev, have_prev, b_r, b_c, w_r, w_c, f,
-             xs, g_r, g_c, dq, stats):
-    """One Radau IIA substep of length h, in place on x; returns False if Newton fails."""
+             xs, g_r, g_c, dq, stats, refactor):
+    """One Radau IIA substep of length h, in place on x.
+
+    With ``refactor`` the Jacobian is evaluated at x and both Newton matrices factored;
+    otherwise the factors from an earlier substep of the same h are reused. Returns the Newton
+    iteration count, or -1 if Newton failed (x untouched).
+    """
     n = x.shape[0]
     half = n // 2
-    jacobian_into(0.0, x, u, p, jac, dq)
     mr = mu_r / h
     mc = mu_c / h
     for side in range(2):
+        if not refactor:
+            break
+        if side == 0:
+            jacobian_into(0.0, x, u, p, jac, dq)
         idx = sides[side]
         for i in range(half):
             for j in range(half):
@@ -162,7 +171,7 @@ def _substep(x, u, p, h, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, ext
             a_real[side, i, i] += mr
             a_cplx[side, i, i] += mc
         if not _lu_factor(a_real[side], piv_r[side]) or not _lu_factor(a_cplx[side], piv_c[side]):
-            return False
+            return -1
     # Newton start: extrapolated collocation polynomial, or zero; W = V^-1 Z
     for j in range(n):
         for s in range(3):
@@ -173,7 +182,7 @@ def _substep(x, u, p, h, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, ext
             z[s, j] = acc
         w_r[j] = vi0[0] * z[0, j] + vi0[1] * z[1, j] + vi0[2] * z[2, j]
         w_c[j] = vi1[0] * z[0, j] + vi1[1] * z[1, j] + vi1[2] * z[2, j]
-    for _ in range(max_iter):
+    for it in range(max_iter):
         stats[1] += 1
         for s in range(3):
             for j in range(n):
@@ -183,7 +192,8 @@ def _substep(x, u, p, h, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, ext
             fr = vi0[0] * f[0, j] + vi0[1] * f[1, j] + vi0[2] * f[2, j]
             fc = vi1[0] * f[0, j] + vi1[1] * f[1, j] + vi1[2] * f[2, j]
             if not (math.isfinite(fr) and math.isfinite(fc.real) and math.isfinite(fc.imag)):
-                return False
+                have_prev[0] = 0
+                return -1
             g_r[j] = fr - mr * w_r[j]
             g_c[j] = fc - mc * w_c[j]
         for side in range(2):
@@ -212,31 +222,46 @@ def _substep(x, u, p, h, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, ext
                 for s in range(3):
                     z_prev[s, j] = z[s, j]
             have_prev[0] = 1
-            return True
+            return it + 1
     have_prev[0] = 0
-    return False
+    return -1
 
 
 @njit(cache=True)
 def radau_advance(x, u, p, dt, substeps, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c,
                   extrap, sides, jac, a_real, a_cplx, piv_r, piv_c, z, z_prev, have_prev, b_r,
                   b_c, w_r, w_c, f, xs, g_r, g_c, dq, stats) -> bool:
-    """Advance x (in place) by dt under the held action u; False if a substep cannot converge."""
+    """Advance x (in place) by dt under the held action u; False if a substep cannot converge.
+
+    The Newton matrices are factored at the first substep and reused while Newton converges
+    in at most ``REUSE_ITERS`` iterations; a slow or failed substep refactors at the current
+    state, and a substep that fails with fresh factors is retried in halves.
+    """
     h_nom = dt / substeps
     h = h_nom
+    factored_h = 0.0
     remaining = dt
     while remaining > 1e-9 * dt:
         h_try = h if h < remaining else remaining
         if h_try != h_nom:
             have_prev[0] = 0  # the extrapolation assumes equal substeps
-        if _substep(x, u, p, h_try, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c, extrap,
-                    sides, jac, a_real, a_cplx, piv_r, piv_c, z, z_prev, have_prev, b_r, b_c,
-                    w_r, w_c, f, xs, g_r, g_c, dq, stats):
+        fresh = factored_h != h_try
+        iters = _substep(x, u, p, h_try, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r, mu_c,
+                         extrap, sides, jac, a_real, a_cplx, piv_r, piv_c, z, z_prev, have_prev,
+                         b_r, b_c, w_r, w_c, f, xs, g_r, g_c, dq, stats, fresh)
+        if iters < 0 and not fresh:
+            iters = _substep(x, u, p, h_try, tol, max_iter, nodes, v0, v1, vi0, vi1, mu_r,
+                             mu_c, extrap, sides, jac, a_real, a_cplx, piv_r, piv_c, z, z_prev,
+                             have_prev, b_r, b_c, w_r, w_c, f, xs, g_r, g_c, dq, stats, True)
+            fresh = True
+        if iters >= 0:
             stats[0] += 1
             remaining -= h_try
+            factored_h = h_try if iters <= REUSE_ITERS else 0.0
             h = min(2.0 * h, h_nom)
         else:
             stats[2] += 1
+            factored_h = 0.0
             h *= 0.5
             if h < MIN_FRACTION * h_nom:
                 return False
