@@ -40,8 +40,10 @@ def closed_loop(cfg: Config, integrator: str, steps: int) -> tuple[np.ndarray, n
     return states, times
 
 
-def bench_condition(condition: str, seconds: float) -> dict[str, Any]:
+def bench_condition(condition: str, seconds: float, substeps: int | None = None) -> dict[str, Any]:
     cfg = load_config(condition=condition)
+    if substeps is not None:
+        cfg = cfg.replace(**{"sim.substeps": substeps})
     steps = int(round(seconds / cfg.sim.dt))
     closed_loop(cfg, "fast", 10)  # compile / warm caches
     fast_x, fast_t = closed_loop(cfg, "fast", steps)
@@ -68,11 +70,12 @@ def bench_condition(condition: str, seconds: float) -> dict[str, Any]:
     }
 
 
-def run(seconds: float = 1.0, conditions=CONDITIONS, on_done=None) -> dict[str, Any]:
+def run(seconds: float = 1.0, conditions=CONDITIONS, on_done=None,
+        substeps: int | None = None) -> dict[str, Any]:
     """All conditions; the summary holds the worst case over them."""
     rows = []
     for cond in conditions:
-        rows.append(bench_condition(cond, seconds))
+        rows.append(bench_condition(cond, seconds, substeps))
         if on_done:
             on_done(rows[-1])
     return {

@@ -75,11 +75,13 @@ def cmd_bench_plant(args: argparse.Namespace) -> int:
 
     with tqdm(total=len(args.conditions), desc="bench plant", unit="condition",
               disable=args.json or args.quiet, file=sys.stderr) as bar:
-        report = plant.run(args.seconds, args.conditions, on_done=lambda r: bar.update(1))
+        report = plant.run(args.seconds, args.conditions, on_done=lambda r: bar.update(1),
+                           substeps=args.substeps)
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    print(f"Plant integrators, {args.seconds:g} s closed-loop PID per condition "
+    print(f"Plant integrators, {args.seconds:g} s closed-loop PID per condition, "
+          f"{report['conditions'][0]['substeps']} substeps "
           f"(reference: SciPy Radau rtol {report['conditions'][0]['radau_rtol']:g}, "
           f"atol {report['conditions'][0]['radau_atol']:g})")
     print(f"{'condition':<12} {'scipy µs':>9} {'fast µs':>8} {'fast p99':>8} {'speedup':>8} "
@@ -126,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="closed-loop plant time per condition (default 1)")
     bp.add_argument("--conditions", type=_choices_list(CONDITIONS), default=list(CONDITIONS),
                     help="comma-separated subset of: " + ", ".join(CONDITIONS))
+    bp.add_argument("--substeps", type=_positive(int), default=None,
+                    help="fast-integrator substeps per step (default: sim.substeps)")
     bp.add_argument("--json", action="store_true", help="print the report as JSON")
     bp.add_argument("--quiet", action="store_true", help="no progress bar")
     bp.set_defaults(func=cmd_bench_plant)
