@@ -179,6 +179,8 @@ class SimConfig:
 
 @dataclass(frozen=True)
 class PIDConfig:
+    """PID gains (Table 2; error in rad, output a normalised action)."""
+
     kp: float = param(lo=0, source="paper")
     ki: float = param(lo=0, source="paper")
     kd: float = param(lo=0, source="paper")
@@ -186,21 +188,17 @@ class PIDConfig:
 
 
 @dataclass(frozen=True)
-class APIDConfig:
-    kp: float = param(lo=0, source="paper")
-    ki: float = param(lo=0, source="paper")
-    kd: float = param(lo=0, source="paper")
-    integral_limit: float = param(lo=0, lo_open=True, source="assumed", unit="rad s")
+class APIDConfig(PIDConfig):
+    """PID gains (Table 3) plus the MIT-rule adaptation."""
+
     learning_rate: float = param(lo=0, hi=1, source="paper")
     gain_max_factor: float = param(lo=1, hi=1000, source="assumed")
 
 
 @dataclass(frozen=True)
-class MRACConfig:
-    kp: float = param(lo=0, source="paper")
-    ki: float = param(lo=0, source="paper")
-    kd: float = param(lo=0, source="paper")
-    integral_limit: float = param(lo=0, lo_open=True, source="assumed", unit="rad s")
+class MRACConfig(PIDConfig):
+    """PID feedback gains (Table 4) plus the RLS plant model and reference model."""
+
     ar_order: int = param(lo=1, hi=6, source="assumed")
     forgetting: float = param(lo=0.9, hi=1.0, source="assumed")
     rls_init_cov: float = param(lo=1e-6, hi=1e12, source="assumed")
