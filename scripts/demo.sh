@@ -5,4 +5,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-exec .venv/bin/crl2rt baselines "$@"
+exec .venv/bin/crl2rt baselines --plot runs/baselines.png "$@"

@@ -30,3 +30,11 @@ def test_baselines_json_has_paper_column(capsys):
         assert set(r) >= {"condition", "controller", "cost", "paper_cost"}
         assert r["condition"] == "load1-20hz" and r["cost"] > 0
     assert rows[0]["paper_cost"] == 0.022087
+
+
+def test_baselines_plot_writes_a_png(tmp_path, capsys):
+    out = tmp_path / "b.png"
+    code = main(["baselines", "--seconds", "0.05", "--conditions", "load2-20hz",
+                 "--controllers", "pid", "--workers", "1", "--quiet", "--plot", str(out)])
+    assert code == 0 and "plot written" in capsys.readouterr().out
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

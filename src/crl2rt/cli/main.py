@@ -57,6 +57,12 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         results = run_baselines(steps, args.conditions, args.controllers, args.integrator,
                                 _overrides(args.set), args.workers,
                                 on_done=lambda r: bar.update(1))
+    if args.plot:
+        from crl2rt.plots import plot_baselines
+
+        written = plot_baselines(results, args.plot)
+        if not args.json:
+            print(f"plot written to {written}")
     if args.json:
         print(json.dumps([r.to_dict() for r in results], indent=2))
         return 0
@@ -117,6 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="parallel processes (default: one per core)")
     base.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                       help="override a config value, e.g. --set plant.motor.const_motor=0.08")
+    base.add_argument("--plot", metavar="PNG", default=None,
+                      help="also write a bar chart of ours vs the paper to this PNG file")
     base.add_argument("--json", action="store_true", help="print the results as JSON")
     base.add_argument("--quiet", action="store_true", help="no progress bar")
     base.set_defaults(func=cmd_baselines)

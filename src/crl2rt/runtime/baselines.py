@@ -1,13 +1,15 @@
 """The classical baselines matrix: PID, APID, MRAC alone on the six operating conditions.
 
 Cells run in a process pool (one per core by default); results carry the paper's Table 11
-"Traditional Control" figure beside ours.
+"Traditional Control" figure beside ours. Ctrl-C stops the workers at once (they ignore SIGINT;
+the parent terminates the pool) and propagates KeyboardInterrupt.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import signal
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -47,18 +49,33 @@ def run_baselines(steps: int, conditions=CONDITIONS, controllers=CONTROLLERS,
     """All cells, in the order of ``conditions`` x ``controllers``; ``on_done(result)`` per cell."""
     cells = [(c, k) for c in conditions for k in controllers]
     workers = workers or min(len(cells), os.cpu_count() or 1)
+    jobs = [(c, k, steps, integrator, overrides or {}) for c, k in cells]
     results: dict[tuple[str, str], BaselineResult] = {}
     if workers == 1:
-        for cond, ctrl in cells:
-            results[cond, ctrl] = run_cell(cond, ctrl, steps, integrator, overrides or {})
+        for job in jobs:
+            result = run_cell(*job)
+            results[result.condition, result.controller] = result
             if on_done:
-                on_done(results[cond, ctrl])
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_cell, c, k, steps, integrator, overrides or {}): (c, k)
-                       for c, k in cells}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if on_done:
-                    on_done(results[futures[fut]])
+                on_done(result)
+        return [results[cell] for cell in cells]
+    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_ignore_sigint)
+    try:
+        for result in pool.imap_unordered(_run_job, jobs):
+            results[result.condition, result.controller] = result
+            if on_done:
+                on_done(result)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
     return [results[cell] for cell in cells]
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_job(job: tuple) -> BaselineResult:
+    return run_cell(*job)
