@@ -54,3 +54,19 @@ def test_out_of_range_action_is_clamped(cfg):
 def test_unknown_integrator_names_the_valid_ones(cfg):
     with pytest.raises(ConfigError, match="fast"):
         make_integrator(cfg.sim, np.zeros(40), "euler")
+
+
+def test_fast_plant_step_does_not_grow_memory(cfg):
+    import tracemalloc
+
+    plant = Plant(cfg)
+    action = np.full(4, 0.3)
+    for _ in range(50):
+        plant.step(action)
+    tracemalloc.start()
+    before = tracemalloc.get_traced_memory()[0]
+    for _ in range(2000):
+        plant.step(action)
+    grown = tracemalloc.get_traced_memory()[0] - before
+    tracemalloc.stop()
+    assert grown < 1024
