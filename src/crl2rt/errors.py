@@ -26,3 +26,7 @@ class PlantInputError(Crl2rtError, ValueError):
 
 class SimulationError(Crl2rtError, RuntimeError):
     """The integrator failed to advance the plant (no convergence, non-finite state)."""
+
+
+class WeightBlobError(Crl2rtError, ValueError):
+    """An actor weight blob is malformed, does not match the configured network, or is not finite."""
