@@ -1,0 +1,1 @@
+"""The edge node: time-interleaved classical + NumPy actor control, telemetry."""
