@@ -48,9 +48,10 @@ def _choices_list(valid: tuple[str, ...]):
 def cmd_baselines(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from crl2rt.config import load_config
     from crl2rt.runtime.baselines import run_baselines
 
-    steps = int(round(args.seconds / 0.0005))
+    steps = int(round(args.seconds / load_config().sim.dt))
     cells = len(args.conditions) * len(args.controllers)
     with tqdm(total=cells, desc="baselines", unit="cell", disable=args.json or args.quiet,
               file=sys.stderr) as bar:

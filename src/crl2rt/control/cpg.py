@@ -43,7 +43,6 @@ class CPG:
         self._phase_cycles = self.phases / (2 * math.pi)
         self.hold_steps = max(1, int(round(cfg.reference.amplitude_hold_s / self.dt)))
         self.values, self.probs = amplitude_table(cfg)
-        self.nominal = math.radians(cfg.reference.amplitude_nominal_deg)
         self.lookahead = max(1, cfg.task.horizon if lookahead is None else lookahead)
         self._seed = cfg.seed if seed is None else seed
         self._ring = np.zeros((2 * (self.lookahead + 1), N_WINGS))  # doubled ring: window is a slice

@@ -223,9 +223,8 @@ def jacobian(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarra
 
 def mechanical_energy(x: np.ndarray, p: np.ndarray) -> float:
     """Kinetic + flap-spring + membrane energy (the stop's energy excluded), J."""
-    m00 = p[P_MINV11] / (p[P_MINV00] * p[P_MINV11] - p[P_MINV01] ** 2)
-    m11 = p[P_MINV00] / (p[P_MINV00] * p[P_MINV11] - p[P_MINV01] ** 2)
-    m01 = -p[P_MINV01] / (p[P_MINV00] * p[P_MINV11] - p[P_MINV01] ** 2)
+    det = p[P_MINV00] * p[P_MINV11] - p[P_MINV01] ** 2  # M = inverse of the stored M^-1
+    m00, m01, m11 = p[P_MINV11] / det, -p[P_MINV01] / det, p[P_MINV00] / det
     phi, th, om, nu = x[0:4], x[4:8], x[8:12], x[12:16]
     kinetic = 0.5 * np.sum(m00 * om * om + 2.0 * m01 * om * nu + m11 * nu * nu)
     return float(kinetic + 0.5 * p[P_K_A] * np.sum(phi**2) + 0.5 * p[P_KM] * np.sum(th**2))
