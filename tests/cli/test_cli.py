@@ -7,7 +7,8 @@ import pytest
 from crl2rt.cli.main import main
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["baselines", "--help"], ["bench", "plant", "--help"]])
+@pytest.mark.parametrize("argv", [["--help"], ["baselines", "--help"], ["bench", "plant", "--help"],
+                                  ["bench", "edge", "--help"]])
 def test_help_exits_zero(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
@@ -34,3 +35,14 @@ def test_bad_config_override_is_a_clear_error(capsys):
                  "--set", "plant.motor.const_motor=-3"])
     assert code == 2
     assert "plant.motor.const_motor" in capsys.readouterr().err
+
+
+def test_bench_edge_json_has_the_issue_keys(capsys):
+    import json
+
+    assert main(["bench", "edge", "--steps", "2000", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    for key in ("total_median_us", "total_p999_us", "slowest_control_hz", "numpy_infer_us",
+                "torch_infer_us", "numpy_vs_torch"):
+        assert key in report
+    assert report["slowest_control_hz"] == pytest.approx(1e6 / report["total_p999_us"])

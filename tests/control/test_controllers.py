@@ -83,6 +83,7 @@ def test_mrac_identifies_an_arx_plant_by_rls(cfg):
     out = np.empty(4)
     for k in range(3000):
         ref = 0.5 * np.sin(2 * np.pi * k / 200) * np.ones(4)
+        mrac.measure(y[0])
         mrac.act(ref, ref, y[0], DT, out)
         applied = np.clip(out + rng.normal(0, 0.05, 4), -1, 1)  # another controller's action
         mrac.observe(applied)

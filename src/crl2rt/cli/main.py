@@ -1,4 +1,4 @@
-"""``crl2rt``: the umbrella command (baselines, bench). Parses, loads config, runs, prints."""
+"""``crl2rt``: the umbrella command (baselines, bench plant|edge). Parses, loads config, runs, prints."""
 
 from __future__ import annotations
 
@@ -104,6 +104,39 @@ def cmd_bench_plant(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_edge(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from crl2rt.bench import edge
+
+    with tqdm(total=args.steps, desc="bench edge", unit="step", disable=args.json or args.quiet,
+              file=sys.stderr) as bar:
+        report = edge.run(args.steps, args.condition, args.controller, progress=bar.update)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"Edge node, {report['steps']} steps on {report['condition']} with {report['controller']} "
+          f"(1:1 interleave, actor {'-'.join(str(layer[0]) for layer in report['network'])}-4), µs")
+    print(f"{'stage':<16} {'count':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>8}")
+    for name, st in report["stages"].items():
+        print(f"{name:<16} {int(st['count']):7d} {st['median_us']:8.2f} {st['p99_us']:8.2f} "
+              f"{st['p999_us']:8.2f} {st['max_us']:8.2f}")
+    t = report["targets"]
+    print(f"slowest control frequency {report['slowest_control_hz']:,.0f} Hz "
+          f"(1 / p99.9; {report['vs_paper_slowest']:.1f}x the paper's 395 µs cycle)")
+    print(f"total median {report['total_median_us']:.1f} µs (target <= {t['total_median_us']:g}), "
+          f"p99.9 {report['total_p999_us']:.1f} µs (target <= {t['total_p999_us']:g})")
+    if report["torch_infer_us"] is None:
+        print(f"actor inference: NumPy {report['numpy_infer_us']:.2f} µs; torch not installed, "
+              "no baseline")
+    else:
+        print(f"actor inference median: NumPy {report['numpy_infer_us']:.2f} µs, eager torch "
+              f"{report['torch_infer_us']:.2f} µs: NumPy {report['numpy_vs_torch']:.1f}x faster "
+              f"(target >= {t['numpy_vs_torch']:g}); whole step with the torch actor "
+              f"{report['torch_edge_total_median_us']:.1f} µs median")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crl2rt", description="CRL2RT: real-time cloud/edge RL control of a tandem-wing platform.")
@@ -142,6 +175,16 @@ def build_parser() -> argparse.ArgumentParser:
     bp.add_argument("--json", action="store_true", help="print the report as JSON")
     bp.add_argument("--quiet", action="store_true", help="no progress bar")
     bp.set_defaults(func=cmd_bench_plant)
+    be = bench_sub.add_parser("edge", help="edge node per-stage latency; NumPy vs torch actor")
+    be.add_argument("--steps", type=_positive(int), default=40_000,
+                    help="closed-loop control steps (default 40000 = 20 s of plant time)")
+    be.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                    help="operating condition (default load1-60hz)")
+    be.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                    help="classical controller in the interleave (default pid)")
+    be.add_argument("--json", action="store_true", help="print the report as JSON")
+    be.add_argument("--quiet", action="store_true", help="no progress bar")
+    be.set_defaults(func=cmd_bench_edge)
     return parser
 
 

@@ -98,3 +98,17 @@ controllers:
     model_pole: 0.0        # reference model y_m[k+1] = p y_m[k] + (1 - p) r[k+1]
     feedforward_gain: 0.5
     b_min: 1.0e-4
+
+network:                   # actor on edge and cloud, critic on the cloud only
+  actor_hidden: [64, 64]   # Fig. 7's compact actor; 80-64-64-4                 [assumed]
+  actor_activation: tanh
+  actor_output: tanh       # actions in [-1, 1]
+  critic_hidden: [128, 128, 64, 64, 32, 32]   # seven linear layers (Fig. 8), sized for a CPU [assumed]
+  critic_activation: relu
+
+edge:                      # time-interleaving, Alg. 1
+  controller: pid          # the classical controller in the interleave: pid | apid | mrac
+  classical_steps: 1       # classical steps per cycle (even k with the paper's 1:1)  [paper]
+  actor_steps: 1           # actor steps per cycle (odd k); 0 = classical only        [paper]
+  ticp: 0.05               # ε_TICP, Eq. 55: classical gain drawn in [1 - ε, 1 + ε]   [assumed]
+  gc_freeze: true          # gc.freeze() after start-up, collector off in the loop

@@ -108,6 +108,23 @@ def decode_blob(blob: bytes | bytearray | memoryview,
     return ActorWeights(tuple(weights), tuple(biases), tuple(a for _, _, a in layers))
 
 
+def xavier_weights(shape: tuple[tuple[int, int, str], ...], seed: int = 0,
+                   gain: float = 1.0) -> tuple[list[np.ndarray], list[np.ndarray], list[str]]:
+    """Xavier-uniform W (bound gain * sqrt(6 / (in + out))) and zero b per layer, float32.
+
+    The paper's initialisation (Section VI-B); ``encode_blob(*xavier_weights(shape))`` is a blob
+    the edge accepts, for benchmarks and tests that run without the torch trainer.
+    """
+    rng = np.random.default_rng(seed)
+    weights, biases, acts = [], [], []
+    for d_in, d_out, act in shape:
+        bound = gain * np.sqrt(6.0 / (d_in + d_out))
+        weights.append(rng.uniform(-bound, bound, (d_out, d_in)).astype(np.float32))
+        biases.append(np.zeros(d_out, dtype=np.float32))
+        acts.append(act)
+    return weights, biases, acts
+
+
 class NumpyActor:
     """MLP inference by direct matrix products into preallocated buffers (no torch, no allocation)."""
 

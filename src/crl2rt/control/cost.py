@@ -2,16 +2,19 @@
 
     R = lambda * sum_i |phi_exp,i - phi_i|,   lambda = task.cost_scale (1/(2 pi))
 
-A tracking error beyond ``task.damage_deg`` (90 deg) means the wing hit the support.
+A tracking error beyond ``task.damage_deg`` (90 deg) means the wing hit the support. The
+loops are numba-compiled: the edge calls them every step.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 
+@numba.njit(cache=True)
 def tracking_cost(reference: np.ndarray, phi: np.ndarray, scale: float) -> float:
     """lambda * sum |E_i| for the four wings."""
     total = 0.0
@@ -25,6 +28,7 @@ def errors_into(reference: np.ndarray, phi: np.ndarray, out: np.ndarray) -> np.n
     return np.subtract(reference, phi, out=out)
 
 
+@numba.njit(cache=True)
 def is_damage(reference: np.ndarray, phi: np.ndarray, limit_rad: float) -> bool:
     """True if any wing's |E_i| exceeds the limit (or is not finite)."""
     for i in range(4):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from crl2rt.config import Config
@@ -49,7 +50,6 @@ class CPG:
         self._amp = np.zeros(N_WINGS)
         self._pending = np.full(N_WINGS, np.nan)
         self._cycle_prev = np.zeros(N_WINGS)
-        self._scratch = np.zeros(N_WINGS)
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
@@ -73,22 +73,8 @@ class CPG:
         n = self._generated + 1
         if n > 0 and n % self.hold_steps == 0:
             self._pending[:] = self._draw()
-        cycle = self._scratch  # cycles elapsed, per wing
-        cycle.fill(self.freq * n * self.dt)
-        cycle += self._phase_cycles
-        for i in range(N_WINGS):
-            # an upward zero crossing: the cycle count passed an integer since the last step
-            if math.floor(cycle[i]) > math.floor(self._cycle_prev[i]) and not math.isnan(
-                    self._pending[i]):
-                self._amp[i] = self._pending[i]
-                self._pending[i] = math.nan
-            self._cycle_prev[i] = cycle[i]
-        slot = n % (self.lookahead + 1)
-        row = self._ring[slot]
-        np.multiply(cycle, 2 * math.pi, out=row)
-        np.sin(row, out=row)
-        row *= self._amp
-        self._ring[slot + self.lookahead + 1] = row
+        _generate(n, self.freq * self.dt, self._phase_cycles, self._cycle_prev, self._pending,
+                  self._amp, self._ring, n % (self.lookahead + 1), self.lookahead + 1)
         self._generated = n
 
     def advance(self) -> None:
@@ -116,3 +102,20 @@ class CPG:
     def amplitudes(self) -> np.ndarray:
         """The amplitudes in force at the far end of the window (rad)."""
         return self._amp.copy()
+
+
+@numba.njit(cache=True)
+def _generate(n: int, cycles_per_step: float, phase_cycles: np.ndarray, cycle_prev: np.ndarray,
+              pending: np.ndarray, amp: np.ndarray, ring: np.ndarray, slot: int, half: int) -> None:
+    """Command of step n into both halves of the doubled ring; adopt pending amplitudes."""
+    elapsed = cycles_per_step * n
+    for i in range(N_WINGS):
+        cycle = elapsed + phase_cycles[i]
+        # an upward zero crossing: the cycle count passed an integer since the last step
+        if math.floor(cycle) > math.floor(cycle_prev[i]) and not math.isnan(pending[i]):
+            amp[i] = pending[i]
+            pending[i] = math.nan
+        cycle_prev[i] = cycle
+        value = math.sin(cycle * (2 * math.pi)) * amp[i]
+        ring[slot, i] = value
+        ring[slot + half, i] = value

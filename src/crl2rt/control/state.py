@@ -11,6 +11,7 @@ commands, step-major, wing-minor. One implementation serves the env and the edge
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from crl2rt.config import TaskConfig
@@ -28,6 +29,7 @@ class StateBuilder:
         self.inv_scale = 1.0 / task.angle_scale_rad
         self._ring = np.zeros(2 * self.pairs * PAIR)
         self._head = 0  # index of the oldest pair
+        self._zero = np.zeros(4)
 
     def reset(self, phi: np.ndarray) -> None:
         """Fill the history with the resting pair (phi, zero action)."""
@@ -36,22 +38,36 @@ class StateBuilder:
         self._head = 0
 
     def _write(self, slot: int, phi: np.ndarray, action: np.ndarray | None) -> None:
-        for base in (slot * PAIR, (slot + self.pairs) * PAIR):
-            np.multiply(phi, self.inv_scale, out=self._ring[base : base + 4])
-            if action is None:
-                self._ring[base + 4 : base + 8] = 0.0
-            else:
-                self._ring[base + 4 : base + 8] = action
+        _write_pair(self._ring, slot, self.pairs, phi, self._zero if action is None else action,
+                    self.inv_scale)
 
     def push(self, phi: np.ndarray, applied_action: np.ndarray) -> None:
         """Append (o^n, a^n): the new angles and the action that produced them."""
-        self._write(self._head, phi, applied_action)
+        _write_pair(self._ring, self._head, self.pairs, phi, applied_action, self.inv_scale)
         self._head = (self._head + 1) % self.pairs
 
     def build(self, commands: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the state into ``out`` (shape (dim,)); ``commands`` is (H+1, 4) rad."""
-        n_hist = self.pairs * PAIR
-        start = self._head * PAIR
-        out[:n_hist] = self._ring[start : start + n_hist]
-        np.multiply(commands[: self.commands].reshape(-1), self.inv_scale, out=out[n_hist:])
+        _build(self._ring, self._head, self.pairs, commands, self.commands, self.inv_scale, out)
         return out
+
+
+@numba.njit(cache=True)
+def _write_pair(ring: np.ndarray, slot: int, pairs: int, phi: np.ndarray, action: np.ndarray,
+                inv_scale: float) -> None:
+    for base in (slot * PAIR, (slot + pairs) * PAIR):  # both halves of the doubled ring
+        for i in range(4):
+            ring[base + i] = phi[i] * inv_scale
+            ring[base + 4 + i] = action[i]
+
+
+@numba.njit(cache=True)
+def _build(ring: np.ndarray, head: int, pairs: int, commands: np.ndarray, n_commands: int,
+           inv_scale: float, out: np.ndarray) -> None:
+    n_hist = pairs * PAIR
+    start = head * PAIR
+    for j in range(n_hist):
+        out[j] = ring[start + j]
+    for r in range(n_commands):
+        for i in range(4):
+            out[n_hist + 4 * r + i] = commands[r, i] * inv_scale

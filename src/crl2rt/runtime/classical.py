@@ -1,7 +1,8 @@
 """Closed loop of one classical controller alone on the simulated plant, in process.
 
-Per step k: the sensor reading phi_k and the reference r_k give the cost (Eq. 17); the
-controller acts with (r_k, r_{k+1}, phi_k); the plant integrates one dt. A damage event
+The edge node in classical-only mode does the step (the same CPG, cost and controller code
+as CRL2RT): per step k the reading phi_k and the reference r_k give the cost (Eq. 17), the
+controller acts with (r_k, r_{k+1}, phi_k), the plant integrates one dt. A damage event
 (|E| > 90 deg) is counted and the single life restarts: plant at rest, controller and CPG reset.
 """
 
@@ -12,9 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from crl2rt.config import Config
-from crl2rt.control.controllers import make_controller
-from crl2rt.control.cost import damage_limit_rad, is_damage, tracking_cost
-from crl2rt.control.cpg import CPG
+from crl2rt.edge.node import EdgeNode
+from crl2rt.edge.transition import COST, DAMAGE
 from crl2rt.plant.simulator import Plant
 
 
@@ -40,29 +40,20 @@ def run_classical(cfg: Config, controller: str, steps: int, integrator: str | No
                   progress=None) -> ClassicalRun:
     """Run ``controller`` alone for ``steps`` plant steps; ``progress(n)`` is called every 1000."""
     plant = Plant(cfg, integrator)
-    ctrl = make_controller(controller, cfg.controllers)
-    cpg = CPG(cfg)
-    dt = cfg.sim.dt
-    scale = cfg.task.cost_scale
-    limit = damage_limit_rad(cfg.task.damage_deg)
+    node = EdgeNode(cfg, controller=controller, classical_only=True)
     costs = np.empty(steps)
-    action = np.zeros(4)
     phi = plant.reset()
-    damage = 0
+    node.reset(phi)
     for k in range(steps):
-        ref = cpg.current
-        costs[k] = tracking_cost(ref, phi, scale)
-        if is_damage(ref, phi, limit):
-            damage += 1
+        action = node.step(k, phi, 0.0)
+        costs[k] = node.transition[COST]
+        if node.transition[DAMAGE]:
             phi = plant.reset()
-            ctrl.reset()
-            cpg.reset()
-            ref = cpg.current
-        ctrl.act(ref, cpg.next, phi, dt, action)
-        phi = plant.step(action)
-        cpg.advance()
+            node.reset(phi, k + 1)
+        else:
+            phi = plant.step(action)
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000)
     if progress is not None and steps % 1000:
         progress(steps % 1000)
-    return ClassicalRun(cfg.condition.name, controller, costs, damage)
+    return ClassicalRun(cfg.condition.name, controller, costs, node.counters.damage)

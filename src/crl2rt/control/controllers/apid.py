@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from crl2rt.config import APIDConfig
-from crl2rt.control.controllers.base import Controller, PIDCore, clamp_into
+from crl2rt.control.controllers import kernels as k
+from crl2rt.control.controllers.base import Controller, PIDCore
 
 
 class AdaptivePID(Controller):
@@ -30,11 +31,6 @@ class AdaptivePID(Controller):
     def act(self, reference: np.ndarray, reference_next: np.ndarray, phi: np.ndarray,
             dt: float, out: np.ndarray) -> np.ndarray:
         c = self.core
-        raw = c.update(reference, phi, dt)
-        clamp_into(raw, out)
-        step = self.rate * dt
-        for gains, sensitivity, g0 in ((c.kp, c.error, c.kp0), (c.ki, c.integral, c.ki0),
-                                       (c.kd, c.derivative, c.kd0)):
-            gains += step * c.error * sensitivity
-            np.clip(gains, 0.0, self.max_factor * g0, out=gains)
+        k.clamp_action(c.update(reference, phi, dt), out)
+        k.mit_rule(c.state, c.gains0, self.rate * dt, self.max_factor)
         return out

@@ -2,8 +2,10 @@
 
 A controller maps (reference now, reference next step, measured flap angles, dt) to four
 actions in [-1, 1], written into a caller buffer. ``dt`` is the time since the controller's
-previous call (2 dt when it acts every other step). ``observe`` tells it the action that was
-actually applied (by it or by another controller), for those that learn a plant model.
+previous call (2 dt when it acts every other step). Every step, whichever controller acts,
+the loop calls ``measure(phi)`` before choosing the action and ``observe(applied)`` after, so
+model-learning controllers (MRAC) keep identifying the plant on the steps they do not act.
+The per-step arithmetic lives in numba kernels (``kernels.py``); nothing here allocates.
 """
 
 from __future__ import annotations
@@ -13,13 +15,14 @@ from typing import ClassVar
 
 import numpy as np
 
-N_WINGS = 4
+from crl2rt.control.controllers import kernels as k
+
+N_WINGS = k.N_WINGS
 
 
-def clamp_into(values: np.ndarray, out: np.ndarray, limit: float = 1.0) -> np.ndarray:
-    """Clamp to [-limit, limit] into ``out``; a NaN becomes 0 (never passed on)."""
-    np.clip(values, -limit, limit, out=out)
-    np.nan_to_num(out, copy=False, nan=0.0)
+def clamp_into(values: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Clamp to [-1, 1] into ``out``; a NaN becomes 0 (never passed on)."""
+    k.clamp_action(values, out)
     return out
 
 
@@ -37,12 +40,15 @@ class Controller(ABC):
             dt: float, out: np.ndarray) -> np.ndarray:
         """Write the action for this step into ``out`` and return it."""
 
+    def measure(self, phi: np.ndarray) -> None:  # noqa: B027 - optional hook
+        """This step's flap angles, every step, before any controller acts (default: ignored)."""
+
     def observe(self, applied: np.ndarray) -> None:  # noqa: B027 - optional hook
-        """The action actually applied this step (default: ignored)."""
+        """The action actually applied this step, by any controller (default: ignored)."""
 
 
 class PIDCore:
-    """Per-wing PID on E = reference - phi with output clamp and anti-windup.
+    """Per-wing PID on E = reference - phi with anti-windup, state in one (7, 4) array.
 
     u = kp E + ki I + kd dE/dt, I = integral of E dt clamped to +-integral_limit. Anti-windup by
     conditional integration: while the unclamped output is saturated in the direction of E,
@@ -50,50 +56,40 @@ class PIDCore:
     """
 
     def __init__(self, kp: float, ki: float, kd: float, integral_limit: float) -> None:
-        self.kp0, self.ki0, self.kd0 = kp, ki, kd
-        self.kp = np.full(N_WINGS, kp)
-        self.ki = np.full(N_WINGS, ki)
-        self.kd = np.full(N_WINGS, kd)
-        self.integral_limit = integral_limit
-        self.error = np.zeros(N_WINGS)
-        self.integral = np.zeros(N_WINGS)
-        self.derivative = np.zeros(N_WINGS)
-        self._prev_error = np.zeros(N_WINGS)
-        self._trial = np.zeros(N_WINGS)
-        self._raw = np.zeros(N_WINGS)
+        self.gains0 = np.array([kp, ki, kd], dtype=np.float64)
+        self.state = np.zeros((k.PID_ROWS, N_WINGS))
+        self.integral_limit = float(integral_limit)
+        self.raw = np.zeros(N_WINGS)
         self._first = True
+        self.reset()
+
+    @property
+    def kp(self) -> np.ndarray:
+        return self.state[k.KP]
+
+    @property
+    def ki(self) -> np.ndarray:
+        return self.state[k.KI]
+
+    @property
+    def kd(self) -> np.ndarray:
+        return self.state[k.KD]
+
+    @property
+    def integral(self) -> np.ndarray:
+        return self.state[k.INTEGRAL]
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.state[k.ERROR]
 
     def reset(self) -> None:
-        self.kp[:], self.ki[:], self.kd[:] = self.kp0, self.ki0, self.kd0
-        self.integral[:] = 0.0
-        self.derivative[:] = 0.0
-        self._prev_error[:] = 0.0
+        self.state[:] = 0.0
+        self.state[: 3] = self.gains0[:, None]
         self._first = True
 
     def update(self, reference: np.ndarray, phi: np.ndarray, dt: float) -> np.ndarray:
         """Advance the PID state by one call; returns the unclamped output (a buffer)."""
-        e = np.subtract(reference, phi, out=self.error)
-        if self._first:
-            self.derivative[:] = 0.0
-            self._first = False
-        else:
-            np.subtract(e, self._prev_error, out=self.derivative)
-            self.derivative /= dt
-        self._prev_error[:] = e
-        trial = self._trial
-        np.multiply(e, dt, out=trial)
-        trial += self.integral
-        np.clip(trial, -self.integral_limit, self.integral_limit, out=trial)
-        raw = self._raw
-        self._output(trial, raw)
-        for i in range(N_WINGS):  # conditional integration (anti-windup)
-            if abs(raw[i]) > 1.0 and raw[i] * e[i] > 0.0:
-                trial[i] = self.integral[i]
-        self.integral[:] = trial
-        return self._output(self.integral, raw)
-
-    def _output(self, integral: np.ndarray, out: np.ndarray) -> np.ndarray:
-        np.multiply(self.kp, self.error, out=out)
-        out += self.ki * integral
-        out += self.kd * self.derivative
-        return out
+        k.pid_update(self.state, self.integral_limit, self._first, reference, phi, dt, self.raw)
+        self._first = False
+        return self.raw

@@ -5,8 +5,9 @@ least squares with forgetting factor lambda (covariance reset if its trace excee
 ``rls_init_cov`` x dimension). A first-order reference model y_m[k+1] = p y_m[k] +
 (1 - p) r[k+1] sets the target for the next step; the model is inverted for the feedforward
 u_ff = (y_m[k+1] - sum_j a_j phi[k-j] - c) / b (only once |b| > b_min), and the action is
-clamp(feedforward_gain * u_ff + PID(E)). RLS regresses on the action actually applied
-(``observe``), so it keeps learning while another controller acts.
+clamp(feedforward_gain * u_ff + PID(E)). The RLS runs every step on the angles (``measure``,
+before any controller acts) and the action actually applied (``observe``), so it keeps
+learning while another controller acts; the caller must drive both every step.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from crl2rt.config import MRACConfig
-from crl2rt.control.controllers.base import N_WINGS, Controller, PIDCore, clamp_into
+from crl2rt.control.controllers import kernels as k
+from crl2rt.control.controllers.base import N_WINGS, Controller, PIDCore
 
 
 class MRAC(Controller):
@@ -34,6 +36,7 @@ class MRAC(Controller):
         self._has_regressor = False
         self._ff = np.zeros(N_WINGS)
         self._gain = np.zeros(self.dim)
+        self._p_psi = np.zeros(self.dim)
         self.reset()
 
     def reset(self) -> None:
@@ -46,48 +49,21 @@ class MRAC(Controller):
         self.y_model[:] = 0.0
         self._has_regressor = False
 
+    def measure(self, phi: np.ndarray) -> None:
+        cfg = self.cfg
+        if not self._has_regressor:
+            self.y_model[:] = phi
+        k.rls_measure(self.theta, self.cov, self.regressor, self.order, cfg.forgetting,
+                      cfg.rls_init_cov, phi, self._has_regressor, self._gain, self._p_psi)
+
     def observe(self, applied: np.ndarray) -> None:
         self.regressor[:, self.order] = applied
-
-    def _rls_update(self, phi: np.ndarray) -> None:
-        lam = self.cfg.forgetting
-        cap = self.cfg.rls_init_cov * self.dim
-        for i in range(N_WINGS):
-            psi, p, th = self.regressor[i], self.cov[i], self.theta[i]
-            p_psi = p @ psi
-            denom = lam + psi @ p_psi
-            np.divide(p_psi, denom, out=self._gain)
-            th += self._gain * (phi[i] - psi @ th)
-            p -= np.outer(self._gain, p_psi)
-            p /= lam
-            if not np.isfinite(p).all() or np.trace(p) > cap:
-                p[:] = np.eye(self.dim) * self.cfg.rls_init_cov
+        self._has_regressor = True
 
     def act(self, reference: np.ndarray, reference_next: np.ndarray, phi: np.ndarray,
             dt: float, out: np.ndarray) -> np.ndarray:
         cfg = self.cfg
-        if self._has_regressor:
-            self._rls_update(phi)
-        else:
-            self.y_model[:] = phi
-        # shift the angle history into the regressor: [phi_k, phi_{k-1}, ...]
-        reg = self.regressor
-        reg[:, 1 : self.order] = reg[:, 0 : self.order - 1].copy()
-        reg[:, 0] = phi
-        self.y_model *= cfg.model_pole
-        self.y_model += (1.0 - cfg.model_pole) * reference_next
-        ff = self._ff
-        for i in range(N_WINGS):
-            th = self.theta[i]
-            b = th[self.order]
-            if abs(b) > cfg.b_min:
-                free = th[: self.order] @ reg[i, : self.order] + th[-1]
-                ff[i] = min(1.0, max(-1.0, (self.y_model[i] - free) / b))
-            else:
-                ff[i] = 0.0
-        raw = self.core.update(reference, phi, dt)
-        raw += cfg.feedforward_gain * ff
-        clamp_into(raw, out)
-        self.observe(out)
-        self._has_regressor = True
+        k.mrac_feedforward(self.theta, self.regressor, self.order, self.y_model, cfg.model_pole,
+                           reference_next, cfg.b_min, self._ff)
+        k.add_scaled_clamp(self.core.update(reference, phi, dt), cfg.feedforward_gain, self._ff, out)
         return out

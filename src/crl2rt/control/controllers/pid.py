@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from crl2rt.config import PIDConfig
-from crl2rt.control.controllers.base import Controller, PIDCore, clamp_into
+from crl2rt.control.controllers import kernels as k
+from crl2rt.control.controllers.base import Controller, PIDCore
 
 
 class PID(Controller):
@@ -21,4 +22,5 @@ class PID(Controller):
 
     def act(self, reference: np.ndarray, reference_next: np.ndarray, phi: np.ndarray,
             dt: float, out: np.ndarray) -> np.ndarray:
-        return clamp_into(self.core.update(reference, phi, dt), out)
+        k.clamp_action(self.core.update(reference, phi, dt), out)
+        return out

@@ -1,10 +1,8 @@
-"""Configuration: YAML files -> frozen dataclasses, validated at load, with a stable hash.
+"""The configuration schema: one frozen dataclass per section, each field's range, unit, source.
 
 Values live in YAML only (``configs/default.yaml`` plus one overlay per operating condition);
-this module owns the schema: each field's type, valid range and the source of its default
-(paper / flappy / lit / calibrated / assumed). Any unknown key, missing key, wrong type or
-out-of-range value raises :class:`~crl2rt.errors.ConfigError` naming the key, the value and
-what is valid.
+this module says what each value means and what is valid (``param``); ``loader`` reads and
+checks the YAML against it. Sources: paper / flappy / lit / calibrated / assumed / derived.
 """
 
 from __future__ import annotations
@@ -12,15 +10,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
-import types
-import typing
 from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
 from typing import Any
-
-import yaml
 
 from crl2rt.errors import ConfigError
 
@@ -214,6 +205,40 @@ class ControllersConfig:
     mrac: MRACConfig
 
 
+# ---------------------------------------------------------------------------------------------
+# Networks and the edge
+
+ACTIVATION_CHOICES = ("tanh", "relu", "linear")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Layer widths of the actor (edge and cloud) and the critic (cloud only)."""
+
+    actor_hidden: tuple[int, ...] = param(lo=1, hi=4096, source="assumed")
+    actor_activation: str = param(choices=ACTIVATION_CHOICES, source="assumed")
+    actor_output: str = param(choices=ACTIVATION_CHOICES, source="assumed")
+    critic_hidden: tuple[int, ...] = param(lo=1, hi=4096, source="assumed")
+    critic_activation: str = param(choices=ACTIVATION_CHOICES, source="assumed")
+
+    def actor_shape(self, state_dim: int, action_dim: int = 4) -> tuple[tuple[int, int, str], ...]:
+        """((in, out, activation), ...) per layer: what the edge accepts in a weight blob."""
+        widths = (state_dim, *self.actor_hidden, action_dim)
+        acts = (self.actor_activation,) * len(self.actor_hidden) + (self.actor_output,)
+        return tuple((widths[i], widths[i + 1], acts[i]) for i in range(len(acts)))
+
+
+@dataclass(frozen=True)
+class EdgeConfig:
+    """The time-interleaved edge (Alg. 1, Eq. 55)."""
+
+    controller: str = param(choices=("pid", "apid", "mrac"), source="paper")
+    classical_steps: int = param(lo=1, hi=1000, source="paper")
+    actor_steps: int = param(lo=0, hi=1000, source="paper")
+    ticp: float = param(lo=0, hi=1, source="assumed")
+    gc_freeze: bool = param(source="assumed")
+
+
 @dataclass(frozen=True)
 class Config:
     """The effective configuration of one run."""
@@ -224,6 +249,8 @@ class Config:
     task: TaskConfig
     sim: SimConfig
     controllers: ControllersConfig
+    network: NetworkConfig
+    edge: EdgeConfig
     seed: int = param(lo=0, hi=2**63 - 1, source="assumed")
 
     def to_dict(self) -> dict[str, Any]:
@@ -237,154 +264,8 @@ class Config:
 
     def replace(self, **overrides: Any) -> Config:
         """A copy with dotted-key overrides applied and validated, e.g. ``{"sim.integrator": "radau"}``."""
+        from crl2rt.config.loader import apply_overrides, build
+
         data = self.to_dict()
-        _apply_overrides(data, overrides)
+        apply_overrides(data, overrides)
         return build(Config, data)
-
-
-# ---------------------------------------------------------------------------------------------
-# Loading and validation
-
-
-def _config_dir() -> Path:
-    return Path(str(resources.files("crl2rt") / "configs"))
-
-
-def condition_names() -> list[str]:
-    """Names of the operating conditions shipped in ``configs/conditions``."""
-    return sorted(p.stem for p in (_config_dir() / "conditions").glob("*.yaml"))
-
-
-def load_config(
-    path: str | Path | None = None,
-    condition: str | None = None,
-    overrides: dict[str, Any] | None = None,
-) -> Config:
-    """Load ``default.yaml`` (or ``path``), overlay a condition file and dotted overrides, validate."""
-    data = _read_yaml(Path(path) if path else _config_dir() / "default.yaml")
-    if condition is not None:
-        names = condition_names()
-        if condition not in names:
-            raise ConfigError("condition", condition, f"valid conditions are {names}")
-        _deep_merge(data, _read_yaml(_config_dir() / "conditions" / f"{condition}.yaml"))
-    _apply_overrides(data, overrides or {})
-    return build(Config, data)
-
-
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError("<file>", str(path), f"cannot be read ({exc.strerror})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError("<file>", str(path), f"is not valid YAML: {exc}") from exc
-    if not isinstance(data, dict):
-        raise ConfigError("<file>", str(path), "must hold a YAML mapping at top level")
-    return data
-
-
-def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> None:
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(base.get(key), dict):
-            _deep_merge(base[key], value)
-        else:
-            base[key] = value
-
-
-def _apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> None:
-    for dotted, value in overrides.items():
-        node = data
-        *parents, leaf = dotted.split(".")
-        for i, part in enumerate(parents):
-            child = node.get(part)
-            if not isinstance(child, dict):
-                where = ".".join(parents[: i + 1])
-                raise ConfigError(dotted, value, f"'{where}' is not a section of the config")
-            node = child
-        node[leaf] = value
-
-
-def build(cls: type, data: Any, path: str = "") -> Any:
-    """Construct dataclass ``cls`` from nested ``data``, checking every key and value."""
-    if not isinstance(data, dict):
-        raise ConfigError(path or "<root>", data, f"expected a mapping for section {cls.__name__}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in fields:
-            raise ConfigError(_join(path, str(key)), data[key],
-                              f"unknown key; valid keys here are {sorted(fields)}")
-    values = {}
-    for name, fld in fields.items():
-        key = _join(path, name)
-        hint = hints[name]
-        if dataclasses.is_dataclass(hint):
-            values[name] = build(hint, data.get(name, {}), key)
-            continue
-        if name not in data:
-            raise ConfigError(key, None, "is missing; every parameter must be given in the config")
-        values[name] = _check_value(key, data[name], hint, fld.metadata)
-    return cls(**values)
-
-
-def _join(path: str, name: str) -> str:
-    return f"{path}.{name}" if path else name
-
-
-def _check_value(key: str, value: Any, hint: Any, meta: Any) -> Any:
-    origin = typing.get_origin(hint)
-    if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ConfigError(key, value, "expected a list of numbers")
-        items = tuple(_check_scalar(f"{key}[{i}]", v, float, meta) for i, v in enumerate(value))
-        if meta.get("length") is not None and len(items) != meta["length"]:
-            raise ConfigError(key, value, f"expected exactly {meta['length']} numbers")
-        return items
-    if isinstance(hint, types.UnionType):
-        raise TypeError(f"unsupported schema type for {key}: {hint}")
-    return _check_scalar(key, value, hint, meta)
-
-
-def _check_scalar(key: str, value: Any, kind: type, meta: Any) -> Any:
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(key, value, "expected true or false")
-        return value
-    if kind is str:
-        if not isinstance(value, str):
-            raise ConfigError(key, value, "expected a string")
-        if meta.get("choices") and value not in meta["choices"]:
-            raise ConfigError(key, value, f"valid values are {list(meta['choices'])}")
-        return value
-    if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(key, value, "expected an integer")
-    elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(key, value, "expected a number")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(key, value, "expected a finite number")
-    lo, hi = meta.get("lo"), meta.get("hi")
-    if lo is not None and (value < lo or (meta.get("lo_open") and value == lo)):
-        bound = f"> {lo}" if meta.get("lo_open") else f">= {lo}"
-        raise ConfigError(key, value, f"must be {bound}" + (f" and <= {hi}" if hi is not None else ""))
-    if hi is not None and value > hi:
-        raise ConfigError(key, value, f"must be <= {hi}" + (f" and >= {lo}" if lo is not None else ""))
-    return value
-
-
-def schema_rows(cls: type = Config, path: str = "") -> list[tuple[str, str, str]]:
-    """(dotted key, unit, source) for every leaf of the schema, for docs and audits."""
-    rows = []
-    hints = typing.get_type_hints(cls)
-    for fld in dataclasses.fields(cls):
-        hint = hints[fld.name]
-        key = _join(path, fld.name)
-        if dataclasses.is_dataclass(hint):
-            rows.extend(schema_rows(hint, key))
-        else:
-            rows.append((key, fld.metadata.get("unit", ""), fld.metadata.get("source", "")))
-    return rows

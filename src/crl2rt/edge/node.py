@@ -1,0 +1,284 @@
+"""The edge node: one sans-IO step function interleaving a classical controller with the actor.
+
+Per sensor reading (step k, flap angles, now), ``EdgeNode.step`` runs the CPG (Eq. 1), the
+state (Eq. 76), the cost (Eq. 17), then either the classical controller or the NumPy actor by
+the time-interleaved schedule (Alg. 1: within each cycle of ``classical_steps +
+actor_steps`` steps, the first are classical; the paper's 1:1 gives even k classical, odd k
+actor). Safety: every action is clamped to [-1, 1]; an actor output that is not finite is
+replaced by the classical action for that step and counted. In the classical slots the
+classical action is scaled by a seeded gain drawn in [1 - ε, 1 + ε] (ε_TICP, Eq. 55: the
+perturbed time-interleaved capability). New weights are validated by ``offer_weights`` off
+the per-step path and installed by one reference swap in the next classical slot (Eq. 37);
+the previous version is kept for ``rollback``.
+
+Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
+with the ``timer`` the entry point passes (``time.perf_counter_ns``) or not at all. After
+``__init__`` and ``reset`` the step allocates nothing (tests/edge/test_node.py checks it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from crl2rt.config import Config
+from crl2rt.control.actor import ActorWeights, NumpyActor, decode_blob
+from crl2rt.control.controllers import Controller, make_controller
+from crl2rt.control.cost import damage_limit_rad, is_damage, tracking_cost
+from crl2rt.control.cpg import CPG
+from crl2rt.control.state import StateBuilder
+from crl2rt.edge import transition as tr
+from crl2rt.edge.telemetry import StageTelemetry
+from crl2rt.errors import WeightBlobError
+
+TICP_BLOCK = 4096  # perturbation gains drawn per refill
+
+
+@numba.njit(cache=True)
+def _clamp_checked(action: np.ndarray) -> bool:
+    """Clamp in place to [-1, 1]; False (and the action untouched) if any value is not finite."""
+    for i in range(action.shape[0]):
+        if not math.isfinite(action[i]):
+            return False
+    for i in range(action.shape[0]):
+        action[i] = min(1.0, max(-1.0, action[i]))
+    return True
+
+
+@numba.njit(cache=True)
+def _copy_finite(src: np.ndarray, dst: np.ndarray) -> int:
+    """dst[i] = src[i] where finite; the number of values that were not."""
+    bad = 0
+    for i in range(dst.shape[0]):
+        if math.isfinite(src[i]):
+            dst[i] = src[i]
+        else:
+            bad += 1
+    return bad
+
+
+@numba.njit(cache=True)
+def _scale_clamp(action: np.ndarray, gains: np.ndarray) -> None:
+    for i in range(action.shape[0]):
+        action[i] = min(1.0, max(-1.0, action[i] * gains[i]))
+
+
+@dataclass
+class EdgeCounters:
+    """What the node has done since start-up (reported in telemetry and the final line)."""
+
+    steps: int = 0
+    classical: int = 0
+    actor: int = 0
+    fallbacks: int = 0
+    bad_sensor: int = 0
+    skipped_steps: int = 0
+    stale_steps: int = 0
+    damage: int = 0
+    installs: int = 0
+    rollbacks: int = 0
+    rejected_blobs: int = 0
+
+
+class EdgeNode:
+    """The per-step edge computation; one instance per control loop."""
+
+    def __init__(self, cfg: Config, *, controller: str | Controller | None = None,
+                 classical_only: bool = False, seed: int | None = None,
+                 timer: Callable[[], int] | None = None, actor: NumpyActor | None = None) -> None:
+        self.cfg = cfg
+        e = cfg.edge
+        self.controller = (controller if isinstance(controller, Controller)
+                           else make_controller(controller or e.controller, cfg.controllers))
+        self.cycle = e.classical_steps + e.actor_steps
+        self.classical_steps = e.classical_steps
+        self.forced_classical = classical_only or e.actor_steps == 0
+        self.ticp = e.ticp
+        self.dt = cfg.sim.dt
+        self.cost_scale = cfg.task.cost_scale
+        self.damage_limit = damage_limit_rad(cfg.task.damage_deg)
+        self.shape = cfg.network.actor_shape(cfg.task.state_dim)
+        self.layout = tr.TransitionLayout(cfg.task.state_dim)
+        self.cpg = CPG(cfg, seed=seed)
+        self.states = StateBuilder(cfg.task)
+        self.actor = actor or NumpyActor(self.shape)  # anything with infer(weights, state, out)
+        self.telemetry = StageTelemetry()
+        self.counters = EdgeCounters()
+        self._timer = timer
+        self._stage = {name: self.telemetry.index[name] for name in
+                       ("cpg", "state", "cost", "classical", "actor", "weight_install")}
+        self.transition = np.zeros(self.layout.width)
+        self.state = self.transition[self.layout.state]  # s_k, a view into the row
+        self.action = np.zeros(tr.N_ACTIONS)
+        self._last_action = np.zeros(tr.N_ACTIONS)
+        self._phi = np.zeros(tr.N_ACTIONS)
+        self._rng = np.random.default_rng(cfg.seed if seed is None else seed)
+        self._gains = np.ones((TICP_BLOCK, tr.N_ACTIONS))
+        self._gain_index = TICP_BLOCK
+        self.active: ActorWeights | None = None
+        self.version = 0
+        self.previous: tuple[ActorWeights, int] | None = None
+        self.pending: tuple[ActorWeights, int] | None = None
+        self.last_now = 0.0
+        self.reset(np.zeros(tr.N_ACTIONS))
+
+    # -- state ------------------------------------------------------------------------------
+    @property
+    def mode(self) -> str:
+        """classical-only (forced), waiting (no weights yet) or interleaved."""
+        if self.forced_classical:
+            return "classical-only"
+        return "waiting" if self.active is None else "interleaved"
+
+    def force_classical(self, on: bool) -> None:
+        """Classical-only on every step (e.g. the cloud went silent); weights stay installed."""
+        self.forced_classical = on or self.cfg.edge.actor_steps == 0
+
+    def reset(self, phi: np.ndarray, step_index: int = 0) -> None:
+        """Start a (new) life at sensor step ``step_index`` with the plant resting at ``phi``."""
+        self.cpg.reset()
+        self.controller.reset()
+        self._phi[:] = phi
+        self.states.reset(self._phi)
+        self._last_action[:] = 0.0
+        self._origin = step_index  # sensor step that maps to CPG step 0
+        self._next = step_index
+        self._last_classical = step_index - 1
+
+    # -- weights ----------------------------------------------------------------------------
+    def offer_weights(self, blob: bytes | bytearray | memoryview, version: int) -> None:
+        """Validate a blob off the step path and stage it for the next classical slot.
+
+        Raises WeightBlobError (counted; the active weights stay) for a malformed blob, one that
+        does not match the configured network, or a version not newer than the newest held.
+        """
+        newest = max(self.version, self.pending[1] if self.pending else 0)
+        try:
+            if version <= newest:
+                raise WeightBlobError(f"weight version {version} is not newer than {newest}")
+            weights = decode_blob(blob, self.shape)
+        except WeightBlobError:
+            self.counters.rejected_blobs += 1
+            raise
+        self.pending = (weights, version)
+
+    def rollback(self) -> bool:
+        """Stage the previous version for re-installation; False if there is none."""
+        if self.previous is None:
+            return False
+        self.pending = self.previous
+        self.counters.rollbacks += 1
+        return True
+
+    def _install(self) -> None:
+        weights, version = self.pending
+        if self.active is not None:
+            self.previous = (self.active, self.version)
+        self.active, self.version = weights, version
+        self.pending = None
+        self.counters.installs += 1
+
+    # -- the step ---------------------------------------------------------------------------
+    def step(self, step_index: int, phi: np.ndarray, now: float) -> np.ndarray:
+        """Choose the action for sensor step ``step_index``; the row is in ``self.transition``."""
+        c = self.counters
+        timer = self._timer
+        t0 = timer() if timer else 0
+        if step_index < self._next:  # duplicate or reordered: keep the last action
+            c.stale_steps += 1
+            return self.action
+        self.last_now = now
+        c.steps += 1
+        bad = _copy_finite(phi, self._phi)  # a non-finite reading: hold the last good one
+        if bad:
+            c.bad_sensor += bad
+        phi = self._phi
+        cpg = self.cpg
+        while cpg.step < step_index - self._origin:  # lost readings: keep the reference in time
+            cpg.advance()
+            c.skipped_steps += 1
+        self._next = step_index + 1
+        ref = cpg.current
+        t1 = timer() if timer else 0
+
+        row = self.transition
+        row[tr.COST] = tracking_cost(ref, phi, self.cost_scale)
+        damage = is_damage(ref, phi, self.damage_limit)
+        row[tr.DAMAGE] = 1.0 if damage else 0.0
+        if damage:
+            c.damage += 1
+        t2 = timer() if timer else 0
+
+        self.states.push(phi, self._last_action)
+        self.states.build(cpg.window, self.state)
+        self.controller.measure(phi)
+        t3 = timer() if timer else 0
+
+        action = self.action
+        actor_slot = (not self.forced_classical and self.active is not None
+                      and (step_index - self._origin) % self.cycle >= self.classical_steps)
+        if actor_slot:
+            self.actor.infer(self.active, self.state, action)
+            if _clamp_checked(action):
+                source = tr.SOURCE_ACTOR
+                c.actor += 1
+            else:
+                self._classical(step_index, ref, phi, action, perturb=False)
+                source = tr.SOURCE_FALLBACK
+                c.fallbacks += 1
+            t4 = timer() if timer else 0
+            self._record(self._stage["actor"], t4 - t3)
+        else:
+            installing = self.pending is not None
+            if installing:
+                self._install()
+            t4 = timer() if timer else 0
+            if installing:
+                self._record(self._stage["weight_install"], t4 - t3)
+            self._classical(step_index, ref, phi, action, perturb=not self.forced_classical)
+            source = tr.SOURCE_CLASSICAL
+            c.classical += 1
+            t5 = timer() if timer else 0
+            self._record(self._stage["classical"], t5 - t4)
+            t4 = t5
+        self.controller.observe(action)
+        self._last_action[:] = action
+
+        row[tr.STEP] = step_index
+        row[tr.SOURCE] = source
+        row[tr.VERSION] = self.version
+        row[self.layout.action] = action
+        t5 = timer() if timer else 0
+        cpg.advance()
+        if timer:
+            t6 = timer()
+            self._record(self._stage["cpg"], (t1 - t0) + (t6 - t5))
+            self._record(self._stage["cost"], t2 - t1)
+            self._record(self._stage["state"], t3 - t2)
+        return action
+
+    def _classical(self, step_index: int, ref: np.ndarray, phi: np.ndarray, action: np.ndarray,
+                   perturb: bool) -> None:
+        dt = (step_index - self._last_classical) * self.dt
+        self._last_classical = step_index
+        self.controller.act(ref, self.cpg.next, phi, dt, action)
+        if perturb and self.ticp > 0.0:
+            if self._gain_index == TICP_BLOCK:
+                self._refill_gains()
+            _scale_clamp(action, self._gains[self._gain_index])
+            self._gain_index += 1
+
+    def _refill_gains(self) -> None:
+        g = self._gains
+        self._rng.random(out=g)
+        g *= 2.0 * self.ticp
+        g += 1.0 - self.ticp
+        self._gain_index = 0
+
+    def _record(self, stage: int, nanoseconds: int) -> None:
+        if self._timer:
+            self.telemetry.record(stage, nanoseconds * 1e-9)

@@ -1,0 +1,44 @@
+"""Latency budget of the edge step, asserted with wide margins (precise figures: bench edge).
+
+The paper's slowest cycle is 395 µs; the benchmark measures ~15 µs median here. These checks
+only catch an order-of-magnitude regression on a noisy shared machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crl2rt.bench import edge
+
+pytestmark = pytest.mark.latency
+
+
+@pytest.fixture(scope="module")
+def report():
+    return edge.run(steps=6000, infer_calls=3000)
+
+
+def test_edge_step_p99_is_under_the_papers_slowest_cycle(report):
+    assert report["total_p99_us"] < 400.0
+    assert report["stages"]["total"]["count"] == 6000
+    assert report["counters"]["actor"] == report["counters"]["classical"] == 3000
+
+
+def test_numpy_actor_is_faster_than_eager_torch_on_the_same_weights(report):
+    pytest.importorskip("torch")
+    assert report["numpy_infer_us"] < report["torch_infer_us"]
+
+
+def test_numpy_and_torch_actors_agree(cfg):
+    torch = pytest.importorskip("torch")  # noqa: F841 - the baseline needs it
+    from crl2rt.control.actor import NumpyActor, decode_blob, encode_blob, xavier_weights
+
+    shape = cfg.network.actor_shape(cfg.task.state_dim)
+    weights = decode_blob(encode_blob(*xavier_weights(shape, 5)), shape)
+    states = np.random.default_rng(1).uniform(-2, 2, (200, cfg.task.state_dim))
+    a, b = np.zeros(4), np.zeros(4)
+    numpy_actor, torch_actor = NumpyActor(shape), edge.TorchActor(weights)
+    for s in states:
+        assert np.allclose(numpy_actor.infer(weights, s, a), torch_actor.infer(weights, s, b),
+                           atol=1e-6)

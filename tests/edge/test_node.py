@@ -1,0 +1,257 @@
+"""The edge node: interleaving schedule, TICP, fallback, hot-load/rollback, state, allocations."""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from crl2rt.control.actor import NumpyActor, decode_blob, encode_blob, xavier_weights
+from crl2rt.control.controllers import make_controller
+from crl2rt.control.cpg import CPG
+from crl2rt.edge import transition as tr
+from crl2rt.edge.hygiene import realtime_loop
+from crl2rt.edge.node import EdgeNode
+from crl2rt.errors import WeightBlobError
+
+
+def _blob(node: EdgeNode, seed: int = 0, gain: float = 1.0) -> bytes:
+    return encode_blob(*xavier_weights(node.shape, seed, gain))
+
+
+def _readings(n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, (n, 4))
+
+
+def _run(node: EdgeNode, phis: np.ndarray, start: int = 0) -> list[np.ndarray]:
+    rows = []
+    for k, phi in enumerate(phis, start):
+        node.step(k, phi, 0.0)
+        rows.append(node.transition.copy())
+    return rows
+
+
+def test_paper_schedule_even_classical_odd_actor(cfg):
+    node = EdgeNode(cfg)
+    node.offer_weights(_blob(node), 1)
+    rows = _run(node, _readings(40))
+    sources = [int(r[tr.SOURCE]) for r in rows]
+    assert sources == [tr.SOURCE_CLASSICAL, tr.SOURCE_ACTOR] * 20
+    assert node.counters.classical == node.counters.actor == 20
+    assert [int(r[tr.STEP]) for r in rows] == list(range(40))
+
+
+def test_configurable_ratio(cfg):
+    node = EdgeNode(cfg.replace(**{"edge.classical_steps": 2, "edge.actor_steps": 3}))
+    node.offer_weights(_blob(node), 1)
+    sources = [int(r[tr.SOURCE]) for r in _run(node, _readings(20))]
+    assert sources == [0, 0, 1, 1, 1] * 4
+
+
+def test_waiting_and_forced_classical_only_modes(cfg):
+    node = EdgeNode(cfg)
+    assert node.mode == "waiting"
+    assert all(r[tr.SOURCE] == tr.SOURCE_CLASSICAL for r in _run(node, _readings(10)))
+    node.offer_weights(_blob(node), 1)
+    node.step(10, np.zeros(4), 0.0)
+    assert node.mode == "interleaved" and node.version == 1
+    node.force_classical(True)
+    assert node.mode == "classical-only"
+    rows = _run(node, _readings(10), start=11)
+    assert all(r[tr.SOURCE] == tr.SOURCE_CLASSICAL for r in rows)
+    assert all(r[tr.VERSION] == 1 for r in rows)  # weights stay installed meanwhile
+    node.force_classical(False)
+    assert node.mode == "interleaved"
+
+
+def test_classical_only_equals_the_bare_controller_every_step(cfg):
+    node = EdgeNode(cfg, controller="mrac", classical_only=True)
+    bare = make_controller("mrac", cfg.controllers)
+    cpg = CPG(cfg)
+    out = np.zeros(4)
+    for k, phi in enumerate(_readings(200)):
+        action = node.step(k, phi, 0.0)
+        bare.measure(phi)
+        bare.act(cpg.current, cpg.next, phi, cfg.sim.dt, out)
+        bare.observe(out)
+        cpg.advance()
+        assert np.array_equal(action, out)
+
+
+def test_ticp_scales_classical_actions_within_epsilon(cfg):
+    eps = cfg.edge.ticp
+    perturbed, plain = EdgeNode(cfg), EdgeNode(cfg, classical_only=True)
+    phis = _readings(400) * 0.05  # small errors: the PID output stays inside the clamp
+    ratios = []
+    for k, phi in enumerate(phis):
+        a, b = perturbed.step(k, phi, 0.0).copy(), plain.step(k, phi, 0.0)
+        nz = np.abs(b) > 1e-9
+        ratios.extend(a[nz] / b[nz])
+    ratios = np.asarray(ratios)
+    assert ratios.min() >= 1 - eps - 1e-12 and ratios.max() <= 1 + eps + 1e-12
+    assert ratios.std() > eps / 4  # actually perturbed, not a constant gain
+
+
+def test_actor_steps_run_the_numpy_actor_on_the_state(cfg):
+    node = EdgeNode(cfg)
+    node.offer_weights(_blob(node, seed=3), 1)
+    weights = decode_blob(_blob(node, seed=3), node.shape)
+    ref = NumpyActor(node.shape)
+    out = np.zeros(4)
+    for k, phi in enumerate(_readings(10)):
+        action = node.step(k, phi, 0.0)
+        if node.transition[tr.SOURCE] == tr.SOURCE_ACTOR:
+            assert np.array_equal(action, ref.infer(weights, node.state, out))
+
+
+def test_non_finite_actor_output_falls_back_to_classical(cfg):
+    linear = cfg.replace(**{"network.actor_output": "linear"})
+    node = EdgeNode(linear)
+    w, b, a = xavier_weights(node.shape)
+    b[-2][:] = 20.0  # last hidden layer saturates at +1 ...
+    w[-1][:] = 3e38  # ... and 64 finite float32 products of 3e38 overflow to inf
+    node.offer_weights(encode_blob(w, b, a), 1)
+    with realtime_loop():
+        rows = _run(node, _readings(20))
+    assert node.counters.fallbacks == 10 and node.counters.actor == 0
+    assert [int(r[tr.SOURCE]) for r in rows[1::2]] == [tr.SOURCE_FALLBACK] * 10
+    assert all(np.all(np.abs(r[node.layout.action]) <= 1.0) for r in rows)
+
+
+def test_actions_are_always_clamped(cfg):
+    node = EdgeNode(cfg.replace(**{"network.actor_output": "linear"}))
+    node.offer_weights(_blob(node, gain=50.0), 1)
+    for r in _run(node, _readings(50)):
+        assert np.all(np.abs(r[node.layout.action]) <= 1.0)
+
+
+@pytest.mark.parametrize("damage", ["wrong_shape", "nan", "truncated", "stale_version"])
+def test_bad_blob_is_rejected_and_old_weights_stay(cfg, damage):
+    node = EdgeNode(cfg)
+    node.offer_weights(_blob(node, seed=1), 1)
+    _run(node, _readings(4))
+    before = node.active
+    w, b, a = xavier_weights(node.shape, 2)
+    version = 2
+    if damage == "wrong_shape":
+        blob = encode_blob(*xavier_weights(((80, 32, "tanh"), (32, 4, "tanh")), 2))
+    elif damage == "nan":
+        w[1][3, 5] = np.nan
+        blob = encode_blob(w, b, a)
+    elif damage == "truncated":
+        blob = encode_blob(w, b, a)[:-7]
+    else:
+        blob, version = encode_blob(w, b, a), 1
+    with pytest.raises(WeightBlobError):
+        node.offer_weights(blob, version)
+    rows = _run(node, _readings(4), start=4)
+    assert node.active is before and node.version == 1 and node.pending is None
+    assert all(r[tr.VERSION] == 1 for r in rows)
+    assert node.counters.rejected_blobs == 1
+
+
+def test_install_happens_only_in_a_classical_slot(cfg):
+    node = EdgeNode(cfg)
+    node.offer_weights(_blob(node, seed=1), 1)
+    _run(node, _readings(3))  # steps 0 (install v1), 1, 2
+    node.offer_weights(_blob(node, seed=2), 2)  # offered before actor step 3
+    rows = _run(node, _readings(4), start=3)
+    assert [(int(r[tr.STEP]), int(r[tr.SOURCE]), int(r[tr.VERSION])) for r in rows] == [
+        (3, 1, 1), (4, 0, 2), (5, 1, 2), (6, 0, 2)]
+    assert node.counters.installs == 2
+
+
+def test_rollback_reinstalls_the_previous_version(cfg):
+    node = EdgeNode(cfg)
+    assert not node.rollback()
+    node.offer_weights(_blob(node, seed=1), 1)
+    _run(node, _readings(2))
+    node.offer_weights(_blob(node, seed=2), 2)
+    _run(node, _readings(2), start=2)
+    assert node.version == 2
+    assert node.rollback()
+    rows = _run(node, _readings(2), start=4)
+    assert node.version == 1 and rows[1][tr.VERSION] == 1
+    v1 = decode_blob(_blob(node, seed=1), node.shape)
+    assert np.array_equal(node.active.weights[0], v1.weights[0])
+
+
+def test_state_layout_matches_eq_76(cfg):
+    node = EdgeNode(cfg)
+    scale = cfg.task.angle_scale_rad
+    phis, actions = _readings(12), []
+    for k, phi in enumerate(phis):
+        node.step(k, phi, 0.0)
+        actions.append(node.action.copy())
+    # the state of the last step: pairs (o^n, a^n) oldest first, a^n the action that led to o^n
+    s = node.state
+    m = cfg.task.history
+    for j in range(m + 1):
+        n = len(phis) - 1 - m + j
+        block = s[8 * j : 8 * j + 8]
+        assert np.allclose(block[:4], phis[n] / scale)
+        assert np.allclose(block[4:], actions[n - 1])
+    cpg = CPG(cfg)
+    for _ in range(len(phis) - 1):
+        cpg.advance()
+    assert np.allclose(s[8 * (m + 1) :], cpg.window.reshape(-1) / scale)
+
+
+def test_bad_sensor_values_and_stale_steps_are_counted_not_fatal(cfg):
+    node = EdgeNode(cfg)
+    node.step(0, np.array([0.1, 0.2, 0.3, 0.4]), 0.0)
+    action = node.step(1, np.array([np.nan, 0.2, np.inf, 0.4]), 0.0)
+    assert node.counters.bad_sensor == 2 and np.all(np.isfinite(action))
+    assert np.all(np.isfinite(node.state))
+    last = action.copy()
+    assert np.array_equal(node.step(1, np.zeros(4), 0.0), last)  # duplicate
+    assert node.counters.stale_steps == 1
+    node.step(5, np.zeros(4), 0.0)  # steps 2..4 lost: the reference stays in time
+    assert node.counters.skipped_steps == 3 and node.cpg.step == 6
+
+
+def test_damage_is_flagged_and_counted(cfg):
+    node = EdgeNode(cfg)
+    node.step(0, np.array([0.0, 0.0, 2.0, 0.0]), 0.0)  # 2 rad = 115 deg from a zero reference
+    assert node.transition[tr.DAMAGE] == 1.0 and node.counters.damage == 1
+
+
+@pytest.mark.parametrize("controller", ["pid", "apid", "mrac"])
+def test_steps_allocate_nothing(cfg, controller):
+    long_hold = cfg.replace(**{"reference.amplitude_hold_s": 1000.0})  # no amplitude draw inside
+    node = EdgeNode(long_hold, controller=controller, timer=time.perf_counter_ns)
+    node.offer_weights(_blob(node), 1)
+    phis = _readings(12_000)
+    steps = list(range(len(phis)))
+    for k in range(2000):
+        node.step(steps[k], phis[k], 0.0)
+    tracemalloc.start()
+    try:
+        for k in range(2000, 2100):  # counters (Python ints) are now objects made while tracing
+            node.step(steps[k], phis[k], 0.0)
+        before = tracemalloc.take_snapshot()
+        start, _ = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        for k in range(2100, 12_000):
+            node.step(steps[k], phis[k], 0.0)
+        _, peak = tracemalloc.get_traced_memory()
+        after = tracemalloc.take_snapshot()
+    finally:
+        tracemalloc.stop()
+    grown = [d for d in after.compare_to(before, "filename")
+             if "crl2rt" in d.traceback[0].filename and d.size_diff > 0]
+    assert grown == []  # nothing the package allocates survives a step
+    # only CPython's own short-lived objects (iterators, frames) come and go: bounded, not per step
+    assert peak - start < 4096
+
+
+def test_realtime_loop_freezes_and_restores_the_collector():
+    import gc
+
+    assert gc.isenabled()
+    with realtime_loop():
+        assert not gc.isenabled() and gc.get_freeze_count() > 0
+        assert np.geterr()["over"] == "ignore"
+    assert gc.isenabled() and gc.get_freeze_count() == 0
