@@ -161,6 +161,8 @@ def test_install_happens_only_in_a_classical_slot(cfg):
     assert [(int(r[tr.STEP]), int(r[tr.SOURCE]), int(r[tr.VERSION])) for r in rows] == [
         (3, 1, 1), (4, 0, 2), (5, 1, 2), (6, 0, 2)]
     assert node.counters.installs == 2
+    report = node.report()
+    assert report["weight_version"] == 2 and report["counters"]["installs"] == 2
 
 
 def test_rollback_reinstalls_the_previous_version(cfg):

@@ -134,6 +134,12 @@ class EdgeNode:
             return "classical-only"
         return "waiting" if self.active is None else "interleaved"
 
+    def report(self) -> dict:
+        """Mode, weight version in force, counters and the per-stage latency summary."""
+        return {"mode": self.mode, "weight_version": self.version,
+                "pending_version": self.pending[1] if self.pending else None,
+                "counters": vars(self.counters).copy(), "latency": self.telemetry.summary()}
+
     def force_classical(self, on: bool) -> None:
         """Classical-only on every step (e.g. the cloud went silent); weights stay installed."""
         self.forced_classical = on or self.cfg.edge.actor_steps == 0
