@@ -239,6 +239,50 @@ class EdgeConfig:
     gc_freeze: bool = param(source="assumed")
 
 
+# ---------------------------------------------------------------------------------------------
+# The cloud: learner, composer, and how the in-process runner paces them
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """Deterministic actor-critic with a SARSA critic and Lion (Section VI-B)."""
+
+    gamma: float = param(lo=0, hi=0.999, source="paper")
+    actor_lr: float = param(lo=0, lo_open=True, hi=1, source="paper")
+    critic_lr: float = param(lo=0, lo_open=True, hi=1, source="paper")
+    lion_betas: tuple[float, ...] = param(lo=0, hi=0.9999, length=2, source="lit")
+    weight_decay: float = param(lo=0, hi=10, source="assumed")
+    replay_size: int = param(lo=16, hi=10_000_000, source="paper")
+    critic_batch: int = param(lo=1, hi=65536, source="paper")
+    actor_batch: int = param(lo=1, hi=65536, source="paper")
+    start_step: int = param(lo=1, hi=10_000_000, source="paper")
+    init_gain: float = param(lo=0, lo_open=True, hi=10, source="paper")
+    output_init_scale: float = param(lo=0, hi=10, source="assumed")
+    device: str = param(choices=("auto", "cpu", "cuda"), source="assumed")
+    torch_threads: int = param(lo=1, hi=256, source="assumed")
+
+
+@dataclass(frozen=True)
+class ComposerConfig:
+    """Rule-based policy composer (Alg. 2): segments of L steps, phases of up to N segments."""
+
+    enabled: bool = param(source="paper")
+    segment_steps: int = param(lo=2, hi=10_000_000, source="assumed")
+    max_segments: int = param(lo=1, hi=100_000, source="assumed")
+    beta: float = param(lo=0, hi=1, source="assumed")
+    noise_partial: float = param(lo=0, hi=10, source="paper")
+    noise_slow: float = param(lo=0, hi=10, source="paper")
+    noise_explore: float = param(lo=0, hi=10, source="paper")
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """The in-process runner's stand-ins for the asynchronous system."""
+
+    updates_per_step: float = param(lo=0, hi=64, source="assumed")
+    publish_every: int = param(lo=1, hi=10_000_000, source="assumed")
+
+
 @dataclass(frozen=True)
 class Config:
     """The effective configuration of one run."""
@@ -251,6 +295,9 @@ class Config:
     controllers: ControllersConfig
     network: NetworkConfig
     edge: EdgeConfig
+    learner: LearnerConfig
+    composer: ComposerConfig
+    runner: RunnerConfig
     seed: int = param(lo=0, hi=2**63 - 1, source="assumed")
 
     def to_dict(self) -> dict[str, Any]:

@@ -112,3 +112,31 @@ edge:                      # time-interleaving, Alg. 1
   actor_steps: 1           # actor steps per cycle (odd k); 0 = classical only        [paper]
   ticp: 0.05               # ε_TICP, Eq. 55: classical gain drawn in [1 - ε, 1 + ε]   [assumed]
   gc_freeze: true          # gc.freeze() after start-up, collector off in the loop
+
+learner:                   # Section VI-B
+  gamma: 0.9               # discount                                         [paper]
+  actor_lr: 0.015          # Lion                                             [paper]
+  critic_lr: 0.0015        # Lion                                             [paper]
+  lion_betas: [0.9, 0.99]  # lion-pytorch defaults                            [lit]
+  weight_decay: 0.0
+  replay_size: 2000        #                                                  [paper]
+  critic_batch: 512        #                                                  [paper]
+  actor_batch: 16          #                                                  [paper]
+  start_step: 10           # training starts once this many transitions exist [paper]
+  init_gain: 1.0           # Xavier-uniform gain, zero biases                 [paper]
+  output_init_scale: 1.0   # extra factor on the actor's last layer at init   [assumed]
+  device: auto             # auto | cpu | cuda
+  torch_threads: 1         # the trainer yields the CPU to the control loop
+
+composer:                  # Alg. 2
+  enabled: true
+  segment_steps: 1000      # L: one amplitude hold, 10-30 flapping cycles      [assumed]
+  max_segments: 5          # N: segments per dynamic descent phase            [assumed]
+  beta: 0.5                # partial-update factor                            [assumed]
+  noise_partial: 0.064     # noise scales of the four branches                [paper]
+  noise_slow: 0.04         #                                                  [paper]
+  noise_explore: 0.2       #                                                  [paper]
+
+runner:                    # in-process stand-ins for the asynchronous cloud
+  updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)
+  publish_every: 50        # learner updates between weight publications to the edge

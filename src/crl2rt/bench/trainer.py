@@ -1,0 +1,70 @@
+"""``crl2rt bench trainer``: learner updates per second (critic 512 + actor 16) per device.
+
+Fills the replay buffer with transition rows from a classical-only run of the real plant,
+then times ``Learner.update`` (one critic and one actor step) on each device asked for. The
+ratio reported is against the control loop: updates per control step the trainer sustains
+at 2000 Hz (1.0 = one update per step, the runner's default update-to-data ratio).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from crl2rt.config import load_config
+from crl2rt.edge import transition as tr
+from crl2rt.edge.node import EdgeNode
+from crl2rt.plant.simulator import Plant
+
+
+def _rows(cfg, n: int) -> np.ndarray:
+    plant, node = Plant(cfg), EdgeNode(cfg, classical_only=True)
+    phi = plant.reset()
+    node.reset(phi)
+    rows = np.empty((n, tr.TransitionLayout(cfg.task.state_dim).width))
+    for k in range(n):
+        phi = plant.step(node.step(k, phi, 0.0))
+        rows[k] = node.transition
+    return rows
+
+
+def bench_device(cfg, device: str, rows: np.ndarray, updates: int) -> dict[str, Any]:
+    import torch
+
+    from crl2rt.cloud.learner import Learner
+
+    learner = Learner(cfg, device)
+    for row in rows:
+        learner.observe(row)
+    for _ in range(10):  # warm-up (CUDA context, allocator)
+        learner.update()
+    sync = torch.cuda.synchronize if learner.device.type == "cuda" else (lambda: None)
+    times = np.empty(updates)
+    sync()
+    for i in range(updates):
+        t0 = time.perf_counter()
+        learner.update()
+        sync()
+        times[i] = time.perf_counter() - t0
+    control_hz = 1.0 / cfg.sim.dt
+    return {"device": str(learner.device), "updates": updates,
+            "update_median_ms": float(np.median(times) * 1e3),
+            "update_p99_ms": float(np.percentile(times, 99) * 1e3),
+            "updates_per_s": float(1.0 / np.median(times)),
+            "updates_per_control_step": float(1.0 / np.median(times) / control_hz),
+            "torch_threads": torch.get_num_threads()}
+
+
+def run(updates: int = 300, devices: tuple[str, ...] | None = None) -> dict[str, Any]:
+    import torch
+
+    cfg = load_config(condition="load1-60hz")
+    if devices is None:
+        devices = ("cpu", "cuda") if torch.cuda.is_available() else ("cpu",)
+    rows = _rows(cfg, cfg.learner.replay_size + 1)
+    results = [bench_device(cfg, d, rows, updates) for d in devices]
+    return {"critic_batch": cfg.learner.critic_batch, "actor_batch": cfg.learner.actor_batch,
+            "critic_hidden": list(cfg.network.critic_hidden),
+            "actor_hidden": list(cfg.network.actor_hidden), "devices": results}

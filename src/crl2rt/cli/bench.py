@@ -1,0 +1,120 @@
+"""``crl2rt bench plant|edge|trainer``: benchmarks, each a ratio against a baseline in the same run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from crl2rt.cli.args import choices_list, positive
+from crl2rt.paper import CONDITIONS, CONTROLLERS
+
+
+def cmd_bench_plant(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from crl2rt.bench import plant
+
+    with tqdm(total=len(args.conditions), desc="bench plant", unit="condition",
+              disable=args.json or args.quiet, file=sys.stderr) as bar:
+        report = plant.run(args.seconds, args.conditions, on_done=lambda r: bar.update(1),
+                           substeps=args.substeps)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"Plant integrators, {args.seconds:g} s closed-loop PID per condition, "
+          f"{report['conditions'][0]['substeps']} substeps "
+          f"(reference: SciPy Radau rtol {report['conditions'][0]['radau_rtol']:g}, "
+          f"atol {report['conditions'][0]['radau_atol']:g})")
+    print(f"{'condition':<12} {'scipy µs':>9} {'fast µs':>8} {'fast p99':>8} {'speedup':>8} "
+          f"{'vs loose':>8} {'max|Δφ|':>9} {'max|Δθ|':>9}")
+    for r in report["conditions"]:
+        print(f"{r['condition']:<12} {r['scipy_step_us']:9.1f} {r['fast_step_us']:8.1f} "
+              f"{r['fast_p99_us']:8.1f} {r['speedup']:8.1f} {r['speedup_vs_loose']:8.1f} "
+              f"{r['max_phi_dev_rad']:9.2e} {r['max_theta_dev_rad']:9.2e}")
+    t = report["targets"]
+    print(f"worst case: speedup {report['speedup']:.1f} (target >= {t['speedup']:g}), "
+          f"max|Δφ| {report['max_phi_dev_rad']:.2e} (<= {t['max_phi_dev_rad']:g}), "
+          f"max|Δθ| {report['max_theta_dev_rad']:.2e} (<= {t['max_theta_dev_rad']:g})")
+    return 0
+
+
+def cmd_bench_edge(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from crl2rt.bench import edge
+
+    with tqdm(total=args.steps, desc="bench edge", unit="step", disable=args.json or args.quiet,
+              file=sys.stderr) as bar:
+        report = edge.run(args.steps, args.condition, args.controller, progress=bar.update)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"Edge node, {report['steps']} steps on {report['condition']} with {report['controller']} "
+          f"(1:1 interleave, actor {'-'.join(str(layer[0]) for layer in report['network'])}-4), µs")
+    print(f"{'stage':<16} {'count':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>8}")
+    for name, st in report["stages"].items():
+        print(f"{name:<16} {int(st['count']):7d} {st['median_us']:8.2f} {st['p99_us']:8.2f} "
+              f"{st['p999_us']:8.2f} {st['max_us']:8.2f}")
+    t = report["targets"]
+    print(f"slowest control frequency {report['slowest_control_hz']:,.0f} Hz "
+          f"(1 / p99.9; {report['vs_paper_slowest']:.1f}x the paper's 395 µs cycle)")
+    print(f"total median {report['total_median_us']:.1f} µs (target <= {t['total_median_us']:g}), "
+          f"p99.9 {report['total_p999_us']:.1f} µs (target <= {t['total_p999_us']:g})")
+    if report["torch_infer_us"] is None:
+        print(f"actor inference: NumPy {report['numpy_infer_us']:.2f} µs; torch not installed, "
+              "no baseline")
+    else:
+        print(f"actor inference median: NumPy {report['numpy_infer_us']:.2f} µs, eager torch "
+              f"{report['torch_infer_us']:.2f} µs: NumPy {report['numpy_vs_torch']:.1f}x faster "
+              f"(target >= {t['numpy_vs_torch']:g}); whole step with the torch actor "
+              f"{report['torch_edge_total_median_us']:.1f} µs median")
+    return 0
+
+
+def cmd_bench_trainer(args: argparse.Namespace) -> int:
+    from crl2rt.bench import trainer
+
+    devices = None if args.device == "auto" else (args.device,)
+    report = trainer.run(args.updates, devices)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"Learner updates (critic batch {report['critic_batch']}, critic "
+          f"{report['critic_hidden']}; actor batch {report['actor_batch']})")
+    print(f"{'device':<8} {'median ms':>9} {'p99 ms':>8} {'updates/s':>10} {'per 2 kHz step':>14}")
+    for r in report["devices"]:
+        print(f"{r['device']:<8} {r['update_median_ms']:9.2f} {r['update_p99_ms']:8.2f} "
+              f"{r['updates_per_s']:10.0f} {r['updates_per_control_step']:14.3f}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
+    bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="WHAT")
+    bp = bench_sub.add_parser("plant", help="fast integrator vs SciPy Radau: speed and deviation")
+    bp.add_argument("--seconds", type=positive(float), default=1.0,
+                    help="closed-loop plant time per condition (default 1)")
+    bp.add_argument("--conditions", type=choices_list(CONDITIONS), default=list(CONDITIONS),
+                    help="comma-separated subset of: " + ", ".join(CONDITIONS))
+    bp.add_argument("--substeps", type=positive(int), default=None,
+                    help="fast-integrator substeps per step (default: sim.substeps)")
+    bp.add_argument("--json", action="store_true", help="print the report as JSON")
+    bp.add_argument("--quiet", action="store_true", help="no progress bar")
+    bp.set_defaults(func=cmd_bench_plant)
+    be = bench_sub.add_parser("edge", help="edge node per-stage latency; NumPy vs torch actor")
+    be.add_argument("--steps", type=positive(int), default=40_000,
+                    help="closed-loop control steps (default 40000 = 20 s of plant time)")
+    be.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                    help="operating condition (default load1-60hz)")
+    be.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                    help="classical controller in the interleave (default pid)")
+    be.add_argument("--json", action="store_true", help="print the report as JSON")
+    be.add_argument("--quiet", action="store_true", help="no progress bar")
+    be.set_defaults(func=cmd_bench_edge)
+    bt = bench_sub.add_parser("trainer", help="learner updates per second on CPU (and CUDA)")
+    bt.add_argument("--updates", type=positive(int), default=300, help="timed updates (default 300)")
+    bt.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto",
+                    help="auto: CPU, and CUDA when present (default)")
+    bt.add_argument("--json", action="store_true", help="print the report as JSON")
+    bt.set_defaults(func=cmd_bench_trainer)

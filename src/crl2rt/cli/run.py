@@ -1,0 +1,91 @@
+"""``crl2rt run``: one condition x controller in process, classical-only or CRL2RT, with a run log."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from crl2rt.cli.args import overrides, positive
+from crl2rt.paper import CONDITIONS, CONTROLLERS
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from crl2rt.config import load_config
+    from crl2rt.runtime import runner
+
+    cfg = load_config(args.config, args.condition, overrides(args.set))
+    if args.seed is not None:
+        cfg = cfg.replace(seed=args.seed)
+    if args.steps_per_update is not None:
+        cfg = cfg.replace(**{"runner.updates_per_step": 1.0 / args.steps_per_update})
+    learner = None
+    if not args.classical_only:
+        from crl2rt.cloud.learner import Learner
+
+        learner = Learner(cfg, args.device)
+        if args.resume:
+            from crl2rt.cloud import checkpoint
+
+            checkpoint.load(learner, args.resume)
+    with tqdm(total=args.steps, desc=f"{args.condition} {args.controller}", unit="step",
+              disable=args.json or args.quiet, file=sys.stderr) as bar:
+        def progress(n: int, info: dict) -> None:
+            bar.update(n)
+            bar.set_postfix(cost=f"{info['cost']:.4f}", w=info["version"], dmg=info["damage"])
+
+        log = runner.run(cfg, args.controller, args.steps, classical_only=args.classical_only,
+                         learner=learner, progress=progress)
+    summary = log.summary()
+    if args.out:
+        out = log.save(args.out)
+        if learner is not None:
+            from crl2rt.cloud import checkpoint
+
+            checkpoint.save(learner, Path(out) / "learner.pt")
+        summary["run_dir"] = str(out)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    mode = "classical only" if args.classical_only else "CRL2RT"
+    print(f"{args.condition} {args.controller} {mode}: {log.steps} steps, "
+          f"last-quarter cost {summary['cost_last_quarter']:.5f}, "
+          f"damage events {summary['damage_events']}, updates {summary['updates']}, "
+          f"weights installed {summary['weights_installed']}")
+    by = {k: v for k, v in summary["cost_by_source"].items() if v is not None}
+    print("mean cost by who acted: " + ", ".join(f"{k} {v:.5f}" for k, v in by.items()))
+    if learner is not None:
+        print(f"composer branches: {summary['learner']['branches']}")
+    if args.out:
+        print(f"run log written to {summary['run_dir']}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("run", help="one condition x controller in process (classical or CRL2RT)",
+                       description="Run the plant, the edge node and (unless --classical-only) "
+                       "the learner in one process, deterministic for a seed.")
+    p.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                   help="operating condition (default load1-60hz)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                   help="classical controller (default pid)")
+    p.add_argument("--steps", type=positive(int), default=100_000,
+                   help="control steps (default 100000 = 50 s of plant time)")
+    p.add_argument("--classical-only", action="store_true", help="the classical controller alone")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None,
+                   help="learner device (default: learner.device from the config)")
+    p.add_argument("--steps-per-update", type=positive(float), default=None,
+                   help="control steps per learner update (default: 1 / runner.updates_per_step)")
+    p.add_argument("--seed", type=int, default=None, help="seed (default: seed from the config)")
+    p.add_argument("--config", default=None, help="YAML config (default: the shipped default)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config value, e.g. --set learner.actor_lr=0.001")
+    p.add_argument("--resume", metavar="CKPT", default=None, help="resume the learner from a checkpoint")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write steps.npz, summary.json and learner.pt here")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)

@@ -1,0 +1,1 @@
+"""The cloud side: torch networks, replay, composer, learner, weight export, checkpoints."""

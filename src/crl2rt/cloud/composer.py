@@ -1,0 +1,132 @@
+"""The rule-based policy composer (Alg. 2, Eqs. 56-75): pure logic on flat weight vectors.
+
+The single life is cut into gradient-descent segments (GDS) of L = ``segment_steps`` control
+steps, grouped into dynamic descent phases (DDP) of up to N = ``max_segments`` segments. At
+the end of each segment the composer sees the segment's per-step costs and the actor weights
+after the segment's gradient updates (theta_end = theta_j + sum of the segment's updates) and
+decides the weights the next segment starts from.
+
+Our reading (docs/learning.md), cost minimised throughout:
+
+- Q_k = c_k / (1 - gamma) per step (Eq. 33's Q-bar ~ r-bar / (1 - gamma) applied per step);
+  Q-bar_j is their mean; a_j the slope of a least-squares line through Q_k over the segment
+  (more negative = faster descent) and c_j the residual spread (Eq. 75).
+- **improved**: Q-bar_j lower than the best so far (Q-bar_{g,0}): keep all updates; these
+  weights become the best and a new phase starts (lines 1-3).
+- **reset**: N segments without improvement: back to the best weights, new phase (5-7).
+- otherwise, compared with the previous segment (lines 10-21; the branch labels decide,
+  since the paper's inequalities are written for a maximised quantity):
+  faster descent and no larger spread -> **accept** all updates;
+  faster descent but larger spread -> **partial**: theta_j + beta * updates + noise(0.064);
+  no faster descent, no larger spread -> **slow**: drop the updates, theta_j + noise(0.04);
+  no faster descent and larger spread -> **explore** around the best: best + noise(0.2).
+- noise(sigma, theta): zero-mean Gaussian, standard deviation sigma * |theta| elementwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crl2rt.config import ComposerConfig
+
+BRANCHES = ("first", "improved", "reset", "accept", "partial", "slow", "explore")
+
+
+@dataclass(frozen=True)
+class SegmentStats:
+    q_mean: float
+    slope: float
+    spread: float
+
+
+def segment_stats(costs: np.ndarray, gamma: float) -> SegmentStats:
+    """Q-bar, the fitted slope a_j (per step) and residual spread c_j (Eq. 75) of one segment."""
+    q = np.asarray(costs, dtype=np.float64) / (1.0 - gamma)
+    k = np.arange(len(q), dtype=np.float64)
+    slope, intercept = np.polyfit(k, q, 1)
+    spread = float(np.sqrt(np.mean((q - (slope * k + intercept)) ** 2)))
+    return SegmentStats(float(q.mean()), float(slope), spread)
+
+
+@dataclass(frozen=True)
+class Decision:
+    branch: str
+    theta: np.ndarray
+    stats: SegmentStats
+
+
+class PolicyComposer:
+    """Keeps the best weights and the previous segment's statistics; decides each boundary."""
+
+    def __init__(self, cfg: ComposerConfig, gamma: float, seed: int = 0) -> None:
+        self.cfg = cfg
+        self.gamma = gamma
+        self.rng = np.random.default_rng(seed)
+        self.best_theta: np.ndarray | None = None
+        self.best_q = np.inf
+        self.prev: SegmentStats | None = None
+        self.theta_start: np.ndarray | None = None
+        self.j = 0  # segments into the current phase
+        self.phase = 0  # g
+        self.counts = dict.fromkeys(BRANCHES, 0)
+
+    def begin(self, theta: np.ndarray) -> None:
+        """The weights the first segment starts from."""
+        self.theta_start = theta.copy()
+
+    def noise(self, sigma: float, theta: np.ndarray) -> np.ndarray:
+        return sigma * np.abs(theta) * self.rng.standard_normal(theta.shape)
+
+    def end_segment(self, costs: np.ndarray, theta_end: np.ndarray) -> Decision:
+        """Decide the weights of the next segment from this one's costs and end weights."""
+        if self.theta_start is None:
+            raise RuntimeError("PolicyComposer.begin() must be called before end_segment()")
+        cfg = self.cfg
+        stats = segment_stats(costs, self.gamma)
+        start, end = self.theta_start, theta_end
+        if self.prev is None:
+            branch, nxt = "first", end.copy()
+            self.best_theta, self.best_q = end.copy(), stats.q_mean
+        elif stats.q_mean < self.best_q:
+            branch, nxt = "improved", end.copy()
+            self.best_theta, self.best_q = end.copy(), stats.q_mean
+            self.j, self.phase = 0, self.phase + 1
+        elif self.j >= cfg.max_segments:
+            branch, nxt = "reset", self.best_theta.copy()
+            self.j, self.phase = 0, self.phase + 1
+        else:
+            self.j += 1
+            faster = stats.slope < self.prev.slope
+            calmer = stats.spread <= self.prev.spread
+            if faster and calmer:
+                branch, nxt = "accept", end.copy()
+            elif faster:
+                branch = "partial"
+                nxt = start + cfg.beta * (end - start) + self.noise(cfg.noise_partial, end)
+            elif calmer:
+                branch, nxt = "slow", start + self.noise(cfg.noise_slow, end)
+            else:
+                branch = "explore"
+                nxt = self.best_theta + self.noise(cfg.noise_explore, self.best_theta)
+        self.prev = stats
+        self.theta_start = nxt
+        self.counts[branch] += 1
+        return Decision(branch, nxt, stats)
+
+    def state_dict(self) -> dict:
+        p = self.prev
+        return {"best_theta": self.best_theta, "best_q": self.best_q,
+                "prev": None if p is None else [p.q_mean, p.slope, p.spread],
+                "theta_start": self.theta_start, "j": self.j, "phase": self.phase,
+                "counts": dict(self.counts), "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.best_theta = state["best_theta"]
+        self.best_q = float(state["best_q"])
+        self.prev = None if state["prev"] is None else SegmentStats(*state["prev"])
+        self.theta_start = state["theta_start"]
+        self.j, self.phase = int(state["j"]), int(state["phase"])
+        self.counts = dict(state["counts"])
+        self.rng.bit_generator.state = state["rng"]

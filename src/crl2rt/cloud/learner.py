@@ -1,0 +1,143 @@
+"""The learner: SARSA critic + deterministic actor on torch with Lion, fed by transition rows.
+
+Per ``update()``: one critic step on a batch of ``critic_batch`` (512) tuples with the SARSA
+target (Eq. 41-42: delta = r + gamma Q(s', a') - Q(s, a), a' the action actually taken next,
+no bootstrap past a damage), then one actor step on ``actor_batch`` (16) states minimising
+Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tuples exist.
+``observe(row)`` takes every edge transition; every ``segment_steps`` rows the policy composer
+(Alg. 2) decides the actor weights the next segment starts from. ``export()`` gives the actor
+as an edge weight blob with a new version number. Sans-IO: rows in, blobs out; no clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from lion_pytorch import Lion
+from torch.nn.utils import parameters_to_vector, vector_to_parameters
+
+from crl2rt.cloud.composer import PolicyComposer
+from crl2rt.cloud.networks import build_actor, build_critic, export_actor
+from crl2rt.cloud.replay import ReplayBuffer
+from crl2rt.config import Config
+from crl2rt.edge import transition as tr
+from crl2rt.errors import ConfigError
+
+
+def resolve_device(name: str) -> torch.device:
+    """auto -> cuda when available, else cpu; cuda without a GPU is a clear error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("learner.device", name, "no CUDA device is available; use cpu or auto")
+    return torch.device(name)
+
+
+@dataclass
+class LearnerCounters:
+    rows: int = 0
+    tuples: int = 0
+    updates: int = 0
+    segments: int = 0
+    exported: int = 0
+    branches: dict = field(default_factory=dict)
+
+
+class Learner:
+    """Actor, critic, optimisers, replay and composer; the cloud's whole learning state."""
+
+    def __init__(self, cfg: Config, device: str | None = None, seed: int | None = None) -> None:
+        self.cfg = cfg
+        lc = cfg.learner
+        self.device = resolve_device(device or lc.device)
+        if self.device.type == "cpu":
+            torch.set_num_threads(lc.torch_threads)
+        self.seed = cfg.seed if seed is None else seed
+        torch.manual_seed(self.seed)
+        self.actor = build_actor(cfg).to(self.device)
+        self.critic = build_critic(cfg).to(self.device)
+        self.actor_opt = Lion(self.actor.parameters(), lr=lc.actor_lr, betas=tuple(lc.lion_betas),
+                              weight_decay=lc.weight_decay)
+        self.critic_opt = Lion(self.critic.parameters(), lr=lc.critic_lr,
+                               betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
+        self.replay = ReplayBuffer(lc.replay_size, cfg.task.state_dim, self.device, self.seed)
+        self.gamma = lc.gamma
+        self.composer = PolicyComposer(cfg.composer, lc.gamma, self.seed)
+        self.composer.begin(self._theta())
+        self.segment_costs = np.zeros(cfg.composer.segment_steps)
+        self.counters = LearnerCounters()
+        self.version = 0
+        self.last_losses = (float("nan"), float("nan"))
+
+    # -- data -------------------------------------------------------------------------------
+    def observe(self, row: np.ndarray) -> None:
+        """One edge transition row (edge/transition.py); runs the composer at segment ends."""
+        c = self.counters
+        if self.replay.observe(row):
+            c.tuples += 1
+        L = self.cfg.composer.segment_steps
+        self.segment_costs[c.rows % L] = row[tr.COST]
+        c.rows += 1
+        if self.cfg.composer.enabled and c.rows % L == 0:
+            decision = self.composer.end_segment(self.segment_costs, self._theta())
+            self._set_theta(decision.theta)
+            c.segments += 1
+            c.branches[decision.branch] = c.branches.get(decision.branch, 0) + 1
+
+    @property
+    def ready(self) -> bool:
+        return self.replay.size >= self.cfg.learner.start_step
+
+    # -- learning ---------------------------------------------------------------------------
+    def update(self) -> bool:
+        """One critic and one actor step; False (nothing done) until enough tuples exist."""
+        if not self.ready:
+            return False
+        lc = self.cfg.learner
+        b = self.replay.sample(lc.critic_batch)
+        with torch.no_grad():
+            q_next = self.critic(torch.cat((b["s2"], b["a2"]), 1)).squeeze(1)
+            target = b["r"] + self.gamma * (1.0 - b["done"]) * q_next
+        q = self.critic(torch.cat((b["s"], b["a"]), 1)).squeeze(1)
+        critic_loss = torch.mean((q - target) ** 2)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        s = b["s"][: lc.actor_batch]
+        actor_loss = self.critic(torch.cat((s, self.actor(s)), 1)).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+        self.counters.updates += 1
+        self._losses = (critic_loss.detach(), actor_loss.detach())
+        return True
+
+    def losses(self) -> tuple[float, float]:
+        """Critic and actor losses of the last update (syncs the device: not per step)."""
+        if self.counters.updates == 0:
+            return self.last_losses
+        return float(self._losses[0]), float(self._losses[1])
+
+    # -- weights ----------------------------------------------------------------------------
+    def export(self) -> tuple[bytes, int]:
+        """The actor as an edge blob and its new version number."""
+        self.version += 1
+        self.counters.exported += 1
+        return export_actor(self.actor, self.cfg), self.version
+
+    def _theta(self) -> np.ndarray:
+        return parameters_to_vector(self.actor.parameters()).detach().cpu().numpy().astype(np.float64)
+
+    def _set_theta(self, theta: np.ndarray) -> None:
+        vec = torch.as_tensor(theta, dtype=torch.float32, device=self.device)
+        with torch.no_grad():
+            vector_to_parameters(vec, self.actor.parameters())
+
+    def act(self, state: np.ndarray) -> np.ndarray:
+        """mu(state) in torch (the parity reference for the edge's NumPy actor)."""
+        with torch.no_grad():
+            x = torch.as_tensor(state, dtype=torch.float32, device=self.device)
+            return self.actor(x).cpu().numpy().astype(np.float64)

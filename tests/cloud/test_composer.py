@@ -1,0 +1,121 @@
+"""The policy composer, branch by branch (Alg. 2 as read in composer.py's docstring)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crl2rt.cloud.composer import PolicyComposer, segment_stats
+
+L = 100
+GAMMA = 0.9
+
+
+def _costs(level: float, slope: float = 0.0, spread: float = 0.0, seed: int = 0) -> np.ndarray:
+    k = np.arange(L)
+    noise = np.random.default_rng(seed).standard_normal(L)
+    noise = (noise - noise.mean()) / noise.std() * spread if spread else 0.0
+    return level + slope * k + noise
+
+
+@pytest.fixture
+def composer(cfg):
+    c = PolicyComposer(cfg.composer, GAMMA, seed=0)
+    c.begin(np.ones(6))
+    return c
+
+
+def test_segment_stats_slope_and_spread():
+    k = np.arange(L)
+    s = segment_stats(0.5 - 0.001 * k + 0.01 * (-1) ** k, GAMMA)
+    assert s.slope == pytest.approx(-0.01, rel=1e-2)  # per step, in Q units (cost / (1 - gamma))
+    assert s.spread == pytest.approx(0.1, rel=2e-2)
+    assert s.q_mean == pytest.approx(np.mean(0.5 - 0.001 * k) / (1 - GAMMA), rel=1e-3)
+
+
+def _prime(composer, level=1.0, slope=0.0, spread=0.01):
+    """First segment (sets the best) and a worse second one (the reference for the next)."""
+    assert composer.end_segment(_costs(level, slope, spread), np.full(6, 2.0)).branch == "first"
+    d = composer.end_segment(_costs(level + 0.5, slope, spread, seed=1), np.full(6, 3.0))
+    assert d.branch in ("accept", "partial", "slow", "explore")
+    return d
+
+
+def test_first_segment_keeps_its_updates_and_sets_the_best(composer):
+    d = composer.end_segment(_costs(1.0), np.full(6, 2.0))
+    assert d.branch == "first" and np.array_equal(d.theta, np.full(6, 2.0))
+    assert np.array_equal(composer.best_theta, np.full(6, 2.0))
+
+
+def test_improved_keeps_all_updates_and_starts_a_phase(composer):
+    _prime(composer)
+    phase = composer.phase
+    d = composer.end_segment(_costs(0.5), np.full(6, 7.0))
+    assert d.branch == "improved" and np.array_equal(d.theta, np.full(6, 7.0))
+    assert np.array_equal(composer.best_theta, np.full(6, 7.0)) and composer.j == 0
+    assert composer.phase == phase + 1
+
+
+def test_accept_on_faster_descent_with_no_larger_spread(composer):
+    _prime(composer, slope=0.0, spread=0.02)
+    d = composer.end_segment(_costs(2.0, slope=-1e-3, spread=0.01), np.full(6, 5.0))
+    assert d.branch == "accept" and np.array_equal(d.theta, np.full(6, 5.0))
+
+
+def test_partial_update_on_faster_descent_with_larger_spread(composer):
+    _prime(composer, spread=0.01)
+    start = composer.theta_start.copy()
+    d = composer.end_segment(_costs(2.0, slope=-1e-3, spread=0.2), np.full(6, 5.0))
+    assert d.branch == "partial"
+    beta = composer.cfg.beta
+    expected = start + beta * (np.full(6, 5.0) - start)
+    resid = d.theta - expected  # the noise: sd 0.064 * |theta_end| = 0.32
+    assert not np.allclose(resid, 0) and np.all(np.abs(resid) < 6 * 0.064 * 5.0)
+
+
+def test_slow_drops_the_updates_and_adds_small_noise(composer):
+    _prime(composer, slope=-1e-3, spread=0.2)
+    start = composer.theta_start.copy()
+    d = composer.end_segment(_costs(2.0, slope=0.0, spread=0.01), np.full(6, 5.0))
+    assert d.branch == "slow"
+    assert np.all(np.abs(d.theta - start) < 6 * 0.04 * 5.0) and not np.allclose(d.theta, start)
+
+
+def test_explore_around_the_best_on_update_failure(composer):
+    _prime(composer, slope=-1e-3, spread=0.01)
+    d = composer.end_segment(_costs(2.0, slope=1e-3, spread=0.2), np.full(6, 5.0))
+    assert d.branch == "explore"
+    best = composer.best_theta
+    assert np.all(np.abs(d.theta - best) < 6 * 0.2 * np.abs(best)) and not np.allclose(d.theta, best)
+
+
+def test_reset_to_the_best_after_n_segments_without_improvement(composer):
+    _prime(composer)
+    n = composer.cfg.max_segments
+    branches = [composer.end_segment(_costs(3.0, seed=s), np.full(6, 9.0)).branch
+                for s in range(2, 2 + n)]
+    assert "reset" in branches and "improved" not in branches
+    reset_at = branches.index("reset")
+    assert composer.j <= n - reset_at
+    assert branches.count("reset") == 1
+
+
+def test_reset_returns_exactly_the_best_weights(composer):
+    _prime(composer)
+    best = composer.best_theta.copy()
+    for s in range(2, 40):
+        d = composer.end_segment(_costs(3.0, seed=s), np.full(6, 9.0))
+        if d.branch == "reset":
+            assert np.array_equal(d.theta, best)
+            return
+    pytest.fail("no reset within 38 segments")
+
+
+def test_state_round_trip_continues_identically(composer, cfg):
+    _prime(composer)
+    twin = PolicyComposer(cfg.composer, GAMMA, seed=123)
+    twin.load_state_dict(composer.state_dict())
+    for s in range(5):
+        a = composer.end_segment(_costs(2.0, spread=0.1, seed=s), np.full(6, 4.0))
+        b = twin.end_segment(_costs(2.0, spread=0.1, seed=s), np.full(6, 4.0))
+        assert a.branch == b.branch and np.array_equal(a.theta, b.theta)

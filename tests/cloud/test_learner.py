@@ -1,0 +1,101 @@
+"""Replay tuples (SARSA pairing), learner updates, export versions, checkpoint and resume."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from crl2rt.cloud import checkpoint  # noqa: E402
+from crl2rt.cloud.learner import Learner  # noqa: E402
+from crl2rt.cloud.replay import ReplayBuffer  # noqa: E402
+from crl2rt.edge import transition as tr  # noqa: E402
+
+
+def _row(layout, step, cost, damage=0.0, value=None):
+    row = np.zeros(layout.width)
+    row[tr.STEP], row[tr.COST], row[tr.DAMAGE] = step, cost, damage
+    row[layout.state] = step if value is None else value
+    row[layout.action] = -step if value is None else value
+    return row
+
+
+def test_replay_pairs_consecutive_rows_into_sarsa_tuples(cfg):
+    buf = ReplayBuffer(10, cfg.task.state_dim, torch.device("cpu"))
+    lay = buf.layout
+    assert not buf.observe(_row(lay, 0, 0.5))
+    assert buf.observe(_row(lay, 1, 0.7))
+    b = buf.sample(4)
+    assert torch.all(b["s"] == 0) and torch.all(b["s2"] == 1) and torch.all(b["a2"] == -1)
+    assert torch.allclose(b["r"], torch.tensor(0.7))  # r_k is the cost seen at k + 1
+    assert torch.all(b["done"] == 0)
+
+
+def test_replay_breaks_chains_at_gaps_and_after_damage(cfg):
+    buf = ReplayBuffer(10, cfg.task.state_dim, torch.device("cpu"))
+    lay = buf.layout
+    made = [buf.observe(_row(lay, k, 0.1, damage=1.0 if k == 2 else 0.0)) for k in (0, 1, 2, 3)]
+    assert made == [False, True, True, False]  # 2 ends the life; 3 starts a new one
+    assert buf.observe(_row(lay, 5, 0.1)) is False  # gap
+    assert buf.size == 2
+    b = buf.sample(64)
+    assert set(b["done"].tolist()) == {0.0, 1.0}
+
+
+def test_replay_ring_keeps_the_newest(cfg):
+    buf = ReplayBuffer(3, cfg.task.state_dim, torch.device("cpu"))
+    for k in range(10):
+        buf.observe(_row(buf.layout, k, float(k)))
+    assert buf.size == 3 and buf.added == 9
+    assert set(buf.sample(200)["r"].tolist()) == {7.0, 8.0, 9.0}
+
+
+def _feed(learner, n, start=0, seed=0):
+    rng = np.random.default_rng(seed)
+    lay = learner.replay.layout
+    for k in range(start, start + n):
+        learner.observe(_row(lay, k, float(rng.uniform(0, 1)), value=rng.uniform(-1, 1)))
+        learner.update()
+
+
+def test_updates_start_at_start_step_and_change_both_networks(cfg):
+    learner = Learner(cfg, "cpu")
+    actor0 = [p.detach().clone() for p in learner.actor.parameters()]
+    critic0 = [p.detach().clone() for p in learner.critic.parameters()]
+    _feed(learner, cfg.learner.start_step)  # start_step rows give start_step - 1 tuples
+    assert learner.counters.updates == 0
+    _feed(learner, 5, start=cfg.learner.start_step)
+    assert learner.counters.updates == 5
+    assert any(not torch.equal(a, b) for a, b in zip(actor0, learner.actor.parameters(), strict=True))
+    assert any(not torch.equal(a, b) for a, b in zip(critic0, learner.critic.parameters(), strict=True))
+    assert all(np.isfinite(learner.losses()))
+
+
+def test_export_versions_increase(cfg):
+    learner = Learner(cfg, "cpu")
+    assert [learner.export()[1] for _ in range(3)] == [1, 2, 3]
+
+
+def test_checkpoint_resume_continues_exactly(cfg, tmp_path):
+    small = cfg.replace(**{"composer.segment_steps": 20, "learner.critic_batch": 32})
+    a = Learner(small, "cpu")
+    _feed(a, 50)
+    path = checkpoint.save(a, tmp_path / "learner.pt")
+    b = checkpoint.load(Learner(small, "cpu", seed=99), path)
+    _feed(a, 30, start=50, seed=1)
+    _feed(b, 30, start=50, seed=1)
+    for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+    assert a.counters == b.counters and a.export() == b.export()
+
+
+def test_checkpoint_refuses_another_config_and_garbage(cfg, tmp_path):
+    path = checkpoint.save(Learner(cfg, "cpu"), tmp_path / "a.pt")
+    other = cfg.replace(**{"learner.gamma": 0.8})
+    with pytest.raises(checkpoint.CheckpointError, match="config"):
+        checkpoint.load(Learner(other, "cpu"), path)
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(checkpoint.CheckpointError):
+        checkpoint.load(Learner(cfg, "cpu"), junk)
