@@ -30,3 +30,15 @@ class SimulationError(Crl2rtError, RuntimeError):
 
 class WeightBlobError(Crl2rtError, ValueError):
     """An actor weight blob is malformed, does not match the configured network, or is not finite."""
+
+
+class ProtocolError(Crl2rtError, ValueError):
+    """A datagram that is rejected; ``reason`` is the counter it is filed under."""
+
+    def __init__(self, reason: str, detail: str = "") -> None:
+        self.reason = reason
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+
+
+class HandshakeError(Crl2rtError):
+    """The peer speaks another protocol version, plays the wrong role, or runs another config."""

@@ -80,18 +80,18 @@ def test_classical_only_equals_the_bare_controller_every_step(cfg):
         assert np.array_equal(action, out)
 
 
-def test_ticp_scales_classical_actions_within_epsilon(cfg):
+def test_ticp_offsets_classical_actions_within_epsilon(cfg):
     eps = cfg.edge.ticp
     perturbed, plain = EdgeNode(cfg), EdgeNode(cfg, classical_only=True)
     phis = _readings(400) * 0.05  # small errors: the PID output stays inside the clamp
-    ratios = []
+    offsets = []
     for k, phi in enumerate(phis):
         a, b = perturbed.step(k, phi, 0.0).copy(), plain.step(k, phi, 0.0)
-        nz = np.abs(b) > 1e-9
-        ratios.extend(a[nz] / b[nz])
-    ratios = np.asarray(ratios)
-    assert ratios.min() >= 1 - eps - 1e-12 and ratios.max() <= 1 + eps + 1e-12
-    assert ratios.std() > eps / 4  # actually perturbed, not a constant gain
+        offsets.extend(a - b)
+    offsets = np.asarray(offsets)
+    assert offsets.min() >= -eps - 1e-12 and offsets.max() <= eps + 1e-12
+    assert offsets.std() == pytest.approx(eps / np.sqrt(3), rel=0.1)  # uniform on [-ε, ε]
+    assert abs(offsets.mean()) < eps / 10
 
 
 def test_actor_steps_run_the_numpy_actor_on_the_state(cfg):

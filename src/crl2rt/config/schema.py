@@ -248,8 +248,8 @@ class LearnerConfig:
     """Deterministic actor-critic with a SARSA critic and Lion (Section VI-B)."""
 
     gamma: float = param(lo=0, hi=0.999, source="paper")
-    actor_lr: float = param(lo=0, lo_open=True, hi=1, source="paper")
-    critic_lr: float = param(lo=0, lo_open=True, hi=1, source="paper")
+    actor_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
+    critic_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
     lion_betas: tuple[float, ...] = param(lo=0, hi=0.9999, length=2, source="lit")
     weight_decay: float = param(lo=0, hi=10, source="assumed")
     replay_size: int = param(lo=16, hi=10_000_000, source="paper")
@@ -257,7 +257,7 @@ class LearnerConfig:
     actor_batch: int = param(lo=1, hi=65536, source="paper")
     start_step: int = param(lo=1, hi=10_000_000, source="paper")
     init_gain: float = param(lo=0, lo_open=True, hi=10, source="paper")
-    output_init_scale: float = param(lo=0, hi=10, source="assumed")
+    output_init_scale: float = param(lo=0, hi=10, source="calibrated")
     device: str = param(choices=("auto", "cpu", "cuda"), source="assumed")
     torch_threads: int = param(lo=1, hi=256, source="assumed")
 

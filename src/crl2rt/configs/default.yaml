@@ -115,8 +115,8 @@ edge:                      # time-interleaving, Alg. 1
 
 learner:                   # Section VI-B
   gamma: 0.9               # discount                                         [paper]
-  actor_lr: 0.015          # Lion                                             [paper]
-  critic_lr: 0.0015        # Lion                                             [paper]
+  actor_lr: 1.0e-5         # Lion; the paper's 0.015 damages the plant here (docs/learning.md) [calibrated]
+  critic_lr: 3.0e-4        # Lion; the paper's 0.0015 likewise                [calibrated]
   lion_betas: [0.9, 0.99]  # lion-pytorch defaults                            [lit]
   weight_decay: 0.0
   replay_size: 2000        #                                                  [paper]
@@ -124,7 +124,7 @@ learner:                   # Section VI-B
   actor_batch: 16          #                                                  [paper]
   start_step: 10           # training starts once this many transitions exist [paper]
   init_gain: 1.0           # Xavier-uniform gain, zero biases                 [paper]
-  output_init_scale: 1.0   # extra factor on the actor's last layer at init   [assumed]
+  output_init_scale: 0.01  # extra factor on the actor's last layer at init: starts near zero [calibrated]
   device: auto             # auto | cpu | cuda
   torch_threads: 1         # the trainer yields the CPU to the control loop
 

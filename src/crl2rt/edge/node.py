@@ -5,8 +5,8 @@ state (Eq. 76), the cost (Eq. 17), then either the classical controller or the N
 the time-interleaved schedule (Alg. 1: within each cycle of ``classical_steps +
 actor_steps`` steps, the first are classical; the paper's 1:1 gives even k classical, odd k
 actor). Safety: every action is clamped to [-1, 1]; an actor output that is not finite is
-replaced by the classical action for that step and counted. In the classical slots the
-classical action is scaled by a seeded gain drawn in [1 - ε, 1 + ε] (ε_TICP, Eq. 55: the
+replaced by the classical action for that step and counted. In the classical slots a seeded
+offset drawn uniformly in [-ε, ε] is added to the classical action (ε_TICP, Eq. 55: the
 perturbed time-interleaved capability). New weights are validated by ``offer_weights`` off
 the per-step path and installed by one reference swap in the next classical slot (Eq. 37);
 the previous version is kept for ``rollback``.
@@ -35,7 +35,7 @@ from crl2rt.edge import transition as tr
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import WeightBlobError
 
-TICP_BLOCK = 4096  # perturbation gains drawn per refill
+TICP_BLOCK = 4096  # perturbation offsets drawn per refill
 
 
 @numba.njit(cache=True)
@@ -62,9 +62,9 @@ def _copy_finite(src: np.ndarray, dst: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _scale_clamp(action: np.ndarray, gains: np.ndarray) -> None:
+def _perturb_clamp(action: np.ndarray, offsets: np.ndarray) -> None:
     for i in range(action.shape[0]):
-        action[i] = min(1.0, max(-1.0, action[i] * gains[i]))
+        action[i] = min(1.0, max(-1.0, action[i] + offsets[i]))
 
 
 @dataclass
@@ -117,8 +117,8 @@ class EdgeNode:
         self._last_action = np.zeros(tr.N_ACTIONS)
         self._phi = np.zeros(tr.N_ACTIONS)
         self._rng = np.random.default_rng(cfg.seed if seed is None else seed)
-        self._gains = np.ones((TICP_BLOCK, tr.N_ACTIONS))
-        self._gain_index = TICP_BLOCK
+        self._offsets = np.zeros((TICP_BLOCK, tr.N_ACTIONS))
+        self._offset_index = TICP_BLOCK
         self.active: ActorWeights | None = None
         self.version = 0
         self.previous: tuple[ActorWeights, int] | None = None
@@ -273,17 +273,17 @@ class EdgeNode:
         self._last_classical = step_index
         self.controller.act(ref, self.cpg.next, phi, dt, action)
         if perturb and self.ticp > 0.0:
-            if self._gain_index == TICP_BLOCK:
-                self._refill_gains()
-            _scale_clamp(action, self._gains[self._gain_index])
-            self._gain_index += 1
+            if self._offset_index == TICP_BLOCK:
+                self._refill_offsets()
+            _perturb_clamp(action, self._offsets[self._offset_index])
+            self._offset_index += 1
 
-    def _refill_gains(self) -> None:
-        g = self._gains
+    def _refill_offsets(self) -> None:
+        g = self._offsets
         self._rng.random(out=g)
         g *= 2.0 * self.ticp
-        g += 1.0 - self.ticp
-        self._gain_index = 0
+        g -= self.ticp
+        self._offset_index = 0
 
     def _record(self, stage: int, nanoseconds: int) -> None:
         if self._timer:

@@ -1,0 +1,32 @@
+"""The handshake: each side announces protocol version, role and config hash; both must agree.
+
+A role sends HELLO {protocol, role, config_hash, name} to each peer until it receives the
+peer's HELLO or HELLO_ACK; on receiving a HELLO it answers HELLO_ACK with its own fields.
+``check`` raises ``HandshakeError`` naming what differs, which both sides print before
+exiting: a version or config mismatch is never silently ignored.
+"""
+
+from __future__ import annotations
+
+from crl2rt.errors import HandshakeError
+from crl2rt.protocol import wire
+
+ROLES = ("plant", "edge", "cloud")
+
+
+def hello(role: str, config_hash: str, name: str = "") -> dict:
+    return {"protocol": wire.VERSION, "role": role, "config_hash": config_hash, "name": name}
+
+
+def check(fields: dict, expected_role: str, config_hash: str) -> None:
+    """Validate a peer's HELLO/HELLO_ACK fields."""
+    version = fields.get("protocol")
+    if version != wire.VERSION:
+        raise HandshakeError(f"peer speaks protocol version {version!r}, this end {wire.VERSION}")
+    role = fields.get("role")
+    if role != expected_role:
+        raise HandshakeError(f"peer is role {role!r}, expected {expected_role!r}")
+    theirs = fields.get("config_hash")
+    if theirs != config_hash:
+        raise HandshakeError(f"peer {role} runs config {theirs!r}, this end {config_hash!r}: "
+                             "start every role with the same config and condition")

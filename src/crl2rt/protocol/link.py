@@ -1,0 +1,78 @@
+"""Per-stream link state: sequence numbers out, duplicate/reordered/stale rejection in, counters.
+
+A stream is one direction of one message type between two roles (e.g. SENSOR plant->edge).
+The sender numbers each stream's datagrams 1, 2, 3, ...; the receiver accepts a datagram only if its
+sequence number is above the highest accepted so far (a lower one is ``reordered``, an equal
+one ``duplicate``) and, when ``max_age`` is set, its send timestamp is no older than that
+against the newest accepted (``stale``). Every datagram offered is counted once: accepted, or
+rejected under exactly one reason; a jump in sequence numbers is counted as ``lost``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from crl2rt.errors import ProtocolError
+from crl2rt.protocol import wire
+
+
+class Sender:
+    """Numbers and frames outgoing datagrams of one stream."""
+
+    def __init__(self, key: bytes | None = None) -> None:
+        self.seq: dict[int, int] = {}
+        self.key = key
+        self.sent = 0
+
+    def frame(self, msg_type: int, payload: bytes, now: float) -> bytes:
+        seq = self.seq.get(msg_type, 0) + 1
+        self.seq[msg_type] = seq
+        self.sent += 1
+        return wire.encode(msg_type, seq, now, payload, self.key)
+
+
+class Receiver:
+    """Checks incoming datagrams of one link and counts each by outcome."""
+
+    def __init__(self, key: bytes | None = None, max_age: float | None = None) -> None:
+        self.key = key
+        self.max_age = max_age
+        self.highest: dict[int, int] = {}  # per message type
+        self.newest_time: dict[int, float] = {}
+        self.received = 0
+        self.rejected: Counter[str] = Counter()
+        self.lost = 0
+
+    def accept(self, data: bytes | bytearray | memoryview) -> tuple[wire.Header, memoryview] | None:
+        """The header and payload of a good, fresh datagram; None (counted) for any other."""
+        try:
+            header, payload = wire.decode(data, self.key)
+        except ProtocolError as exc:
+            self.rejected[exc.reason] += 1
+            return None
+        t = header.msg_type
+        last = self.highest.get(t, 0)
+        if header.seq == last:
+            self.rejected["duplicate"] += 1
+            return None
+        if header.seq < last:
+            self.rejected["reordered"] += 1
+            return None
+        if self.max_age is not None and t in self.newest_time and (
+                header.send_time < self.newest_time[t] - self.max_age):
+            self.rejected["stale"] += 1
+            return None
+        self.lost += header.seq - last - 1
+        self.highest[t] = header.seq
+        self.newest_time[t] = max(header.send_time, self.newest_time.get(t, header.send_time))
+        self.received += 1
+        return header, payload
+
+    def reject(self, reason: str) -> None:
+        """Count a datagram that passed the framing but failed its message decoding."""
+        self.received -= 1
+        self.rejected[reason] += 1
+
+    def counters(self) -> dict:
+        return {"received": self.received, "rejected": sum(self.rejected.values()),
+                "rejected_by_reason": dict(self.rejected), "lost": self.lost}

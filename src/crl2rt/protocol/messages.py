@@ -1,0 +1,126 @@
+"""Message payloads: precompiled structs for the hot ones, msgpack for the cold ones.
+
+Hot (every step, fixed size, checked exactly):
+
+    SENSOR        <Q d 4d           step, sim time (s), flap angles phi_1..4 (rad)       48 B
+    ACTION        <Q I B B 2x 4d    step, weight version, mode, source, actions a_1..4   48 B
+    TRANSITIONS   <H H, rows        count, state_dim, then ``count`` rows of
+                  <Q I B B f, (state_dim + 4)f   step, version, source, damage, cost,
+                                    state s_k, action a_k (float32)              18 + 4(D+4) B
+    WEIGHTS_CHUNK <I H H I 32s, data  version, index, count, blob length, SHA-256 of the blob
+
+Cold (msgpack maps, at most ``MAX_COLD`` bytes): HELLO / HELLO_ACK {protocol, role, config_hash,
+name}, HEARTBEAT {}, STATS {...counters}, BYE {reason}. Every decoder checks the exact length
+(or the msgpack shape) first and raises ``ProtocolError("decode", ...)``.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import msgpack
+import numpy as np
+
+from crl2rt.errors import ProtocolError
+
+SENSOR = struct.Struct("<Qd4d")
+ACTION = struct.Struct("<QIBB2x4d")
+BATCH = struct.Struct("<HH")
+CHUNK = struct.Struct("<IHHI32s")
+MAX_COLD = 1024
+MODES = ("classical-only", "waiting", "interleaved")
+
+
+def row_dtype(state_dim: int) -> np.dtype:
+    """One transition row on the wire (packed, little-endian)."""
+    return np.dtype([("step", "<u8"), ("version", "<u4"), ("source", "u1"), ("damage", "u1"),
+                     ("cost", "<f4"), ("state", "<f4", (state_dim,)),
+                     ("action", "<f4", (4,))])
+
+
+def _exact(payload: memoryview | bytes, size: int, what: str) -> None:
+    if len(payload) != size:
+        raise ProtocolError("decode", f"{what} payload is {len(payload)} bytes, expected {size}")
+
+
+def encode_sensor(step: int, sim_time: float, phi) -> bytes:
+    return SENSOR.pack(step, sim_time, phi[0], phi[1], phi[2], phi[3])
+
+
+def decode_sensor(payload) -> tuple[int, float, tuple[float, float, float, float]]:
+    _exact(payload, SENSOR.size, "SENSOR")
+    step, t, p0, p1, p2, p3 = SENSOR.unpack_from(payload)
+    return step, t, (p0, p1, p2, p3)
+
+
+def encode_action(step: int, version: int, mode: int, source: int, action) -> bytes:
+    return ACTION.pack(step, version, mode, source, action[0], action[1], action[2], action[3])
+
+
+def decode_action(payload) -> tuple[int, int, int, int, tuple[float, float, float, float]]:
+    _exact(payload, ACTION.size, "ACTION")
+    step, version, mode, source, a0, a1, a2, a3 = ACTION.unpack_from(payload)
+    if mode >= len(MODES) or source > 2:
+        raise ProtocolError("decode", f"ACTION mode {mode} / source {source} out of range")
+    return step, version, mode, source, (a0, a1, a2, a3)
+
+
+def rows_per_datagram(state_dim: int, room: int) -> int:
+    """How many transition rows fit in ``room`` payload bytes."""
+    return max(1, (room - BATCH.size) // row_dtype(state_dim).itemsize)
+
+
+def encode_transitions(rows: np.ndarray) -> bytes:
+    """``rows``: a structured array of ``row_dtype(state_dim)``."""
+    state_dim = rows.dtype["state"].shape[0]
+    return BATCH.pack(len(rows), state_dim) + rows.tobytes()
+
+
+def decode_transitions(payload, state_dim: int) -> np.ndarray:
+    if len(payload) < BATCH.size:
+        raise ProtocolError("decode", "TRANSITIONS payload shorter than its count")
+    count, dim = BATCH.unpack_from(payload)
+    if dim != state_dim:
+        raise ProtocolError("decode", f"TRANSITIONS state_dim {dim}, this end uses {state_dim}")
+    dtype = row_dtype(state_dim)
+    _exact(payload, BATCH.size + count * dtype.itemsize, f"TRANSITIONS of {count} rows")
+    rows = np.frombuffer(payload, dtype=dtype, count=count, offset=BATCH.size)
+    if not (np.isfinite(rows["cost"]).all() and np.isfinite(rows["state"]).all()
+            and np.isfinite(rows["action"]).all()):
+        raise ProtocolError("decode", "TRANSITIONS carry non-finite values")
+    if (rows["source"] > 2).any() or (rows["damage"] > 1).any():
+        raise ProtocolError("decode", "TRANSITIONS source/damage out of range")
+    return rows
+
+
+def encode_chunk(version: int, index: int, count: int, blob_len: int, digest: bytes, data: bytes) -> bytes:
+    return CHUNK.pack(version, index, count, blob_len, digest) + data
+
+
+def decode_chunk(payload) -> tuple[int, int, int, int, bytes, bytes]:
+    if len(payload) <= CHUNK.size:
+        raise ProtocolError("decode", "WEIGHTS_CHUNK payload without data")
+    version, index, count, blob_len, digest = CHUNK.unpack_from(payload)
+    if count == 0 or index >= count or version == 0:
+        raise ProtocolError("decode", f"WEIGHTS_CHUNK index {index} of {count}, version {version}")
+    return version, index, count, blob_len, digest, bytes(payload[CHUNK.size :])
+
+
+def encode_cold(fields: dict) -> bytes:
+    data = msgpack.packb(fields, use_bin_type=True)
+    if len(data) > MAX_COLD:
+        raise ValueError(f"cold message of {len(data)} bytes exceeds {MAX_COLD}")
+    return data
+
+
+def decode_cold(payload) -> dict:
+    if len(payload) > MAX_COLD:
+        raise ProtocolError("decode", f"cold message of {len(payload)} bytes exceeds {MAX_COLD}")
+    try:
+        value = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
+    except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError,
+            msgpack.StackError) as exc:
+        raise ProtocolError("decode", f"malformed msgpack: {exc}") from None
+    if not isinstance(value, dict):
+        raise ProtocolError("decode", "cold message is not a map")
+    return value
