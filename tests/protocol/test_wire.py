@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -106,15 +108,13 @@ def test_authentication_failures():
 @given(st.binary(max_size=200))
 def test_random_bytes_only_ever_raise_protocol_error(data):
     try:
-        header, payload = wire.decode(data)
+        _, payload = wire.decode(data)
     except ProtocolError:
         return
     for decode in (messages.decode_sensor, messages.decode_action, messages.decode_cold,
                    messages.decode_chunk, lambda p: messages.decode_transitions(p, 80)):
-        try:
+        with contextlib.suppress(ProtocolError):
             decode(payload)
-        except ProtocolError:
-            pass
 
 
 def test_bad_payloads_are_decode_errors():
