@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -34,3 +35,47 @@ def plot_baselines(results, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     return path
+
+
+def plot_demo(run_dir: str | Path) -> Path:
+    """cost.png (per-step cost over time, rolling mean, by controller) and latency.png."""
+    run_dir = Path(run_dir)
+    log = np.load(run_dir / "edge_steps.npz")
+    cost, source, version = log["cost"], log["source"], log["version"]
+    fig = Figure(figsize=(9, 4.5))
+    ax = fig.subplots()
+    window = max(1, min(2000, len(cost) // 20))
+    k = np.arange(len(cost))
+    for i, (name, color) in enumerate((("classical", "tab:blue"), ("actor", "tab:orange"))):
+        sel = source == i
+        if sel.sum() >= window:
+            ax.plot(k[sel][window - 1 :], np.convolve(cost[sel], np.ones(window) / window, "valid"),
+                    color=color, label=f"{name} steps (rolling mean of {window})")
+    installs = np.flatnonzero(np.diff(version) != 0) + 1
+    for x in installs[:: max(1, len(installs) // 50)]:
+        ax.axvline(x, color="0.85", lw=0.5, zorder=0)
+    ax.set_xlabel("control step")
+    ax.set_ylabel("tracking cost (Eq. 17)")
+    ax.set_title("Cost over time; grey lines: weight installs")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(run_dir / "cost.png", dpi=110)
+
+    edge = json.loads((run_dir / "edge.json").read_text())
+    hist = edge["total_histogram"]
+    edges, counts = np.asarray(hist["edges_us"]), np.asarray(hist["counts"])
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    keep = counts > 0
+    if keep.any():
+        lo, hi = np.flatnonzero(keep)[[0, -1]]
+        ax.stairs(counts[lo : hi + 1], edges[lo : hi + 2])
+    ax.set_xscale("log")
+    ax.set_xlabel("edge step, SENSOR in to ACTION out (µs)")
+    ax.set_ylabel("steps")
+    lat = edge["edge"]["latency"]["total"]
+    ax.set_title(f"median {lat['median_us']:.1f} µs, p99.9 {lat['p999_us']:.1f} µs, "
+                 f"max {lat['max_us']:.0f} µs")
+    fig.tight_layout()
+    fig.savefig(run_dir / "latency.png", dpi=110)
+    return run_dir

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from crl2rt.cli.main import main
@@ -38,11 +40,39 @@ def test_bad_config_override_is_a_clear_error(capsys):
 
 
 def test_bench_edge_json_has_the_issue_keys(capsys):
-    import json
-
     assert main(["bench", "edge", "--steps", "2000", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     for key in ("total_median_us", "total_p999_us", "slowest_control_hz", "numpy_infer_us",
                 "torch_infer_us", "numpy_vs_torch"):
         assert key in report
     assert report["slowest_control_hz"] == pytest.approx(1e6 / report["total_p999_us"])
+
+
+def test_run_classical_only_json(capsys):
+    assert main(["run", "--steps", "800", "--classical-only", "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("cost_last_quarter", "damage_events", "steps", "updates"):
+        assert key in summary
+    assert summary["steps"] == 800 and summary["updates"] == 0
+
+
+def test_run_writes_a_run_directory_with_a_resumable_checkpoint(tmp_path, capsys):
+    pytest.importorskip("torch")
+    out = tmp_path / "run"
+    args = ["run", "--steps", "400", "--quiet", "--json", "--set", "learner.critic_batch=32",
+            "--set", "composer.segment_steps=100"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert (out / "learner.pt").exists() and (out / "steps.npz").exists()
+    capsys.readouterr()
+    assert main([*args, "--resume", str(out / "learner.pt")]) == 0
+    assert json.loads(capsys.readouterr().out)["learner"]["updates"] > 700  # continued
+
+
+def test_resume_under_another_config_is_a_clear_error(tmp_path, capsys):
+    pytest.importorskip("torch")
+    out = tmp_path / "run"
+    assert main(["run", "--steps", "50", "--quiet", "--out", str(out)]) == 0
+    capsys.readouterr()
+    code = main(["run", "--steps", "50", "--quiet", "--resume", str(out / "learner.pt"),
+                 "--set", "learner.gamma=0.5"])
+    assert code == 2 and "config" in capsys.readouterr().err

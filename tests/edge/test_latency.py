@@ -22,7 +22,8 @@ def report():
 def test_edge_step_p99_is_under_the_papers_slowest_cycle(report):
     assert report["total_p99_us"] < 400.0
     assert report["stages"]["total"]["count"] == 6000
-    assert report["counters"]["actor"] == report["counters"]["classical"] == 3000
+    c = report["counters"]
+    assert c["classical"] == 3000 and c["actor"] + c["shielded"] + c["fallbacks"] == 3000
 
 
 def test_numpy_actor_is_faster_than_eager_torch_on_the_same_weights(report):

@@ -17,6 +17,12 @@ from crl2rt.edge.node import EdgeNode
 from crl2rt.errors import WeightBlobError
 
 
+@pytest.fixture
+def cfg(cfg):
+    """The shipped config with the error shield off: these readings are random, not tracking."""
+    return cfg.replace(**{"edge.shield_deg": 0.0})
+
+
 def _blob(node: EdgeNode, seed: int = 0, gain: float = 1.0) -> bytes:
     return encode_blob(*xavier_weights(node.shape, seed, gain))
 
@@ -257,3 +263,17 @@ def test_realtime_loop_freezes_and_restores_the_collector():
         assert not gc.isenabled() and gc.get_freeze_count() > 0
         assert np.geterr()["over"] == "ignore"
     assert gc.isenabled() and gc.get_freeze_count() == 0
+
+
+def test_shield_gives_the_actors_turn_to_the_classical_controller(cfg):
+    shielded = cfg.replace(**{"edge.shield_deg": 45.0})
+    node = EdgeNode(shielded)
+    node.offer_weights(_blob(node), 1)
+    node.step(0, np.zeros(4), 0.0)
+    near = node.step(1, np.zeros(4), 0.0).copy()  # reference ~0 at the start: small errors
+    assert node.transition[tr.SOURCE] == tr.SOURCE_ACTOR
+    node.step(2, np.zeros(4), 0.0)
+    node.step(3, np.array([0.0, 0.0, np.radians(50), 0.0]), 0.0)  # 50 deg error on wing 3
+    assert node.transition[tr.SOURCE] == tr.SOURCE_FALLBACK
+    assert node.counters.shielded == 1 and node.counters.fallbacks == 0
+    assert np.all(np.isfinite(near))

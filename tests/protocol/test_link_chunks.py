@@ -21,8 +21,10 @@ def test_duplicates_reordering_and_loss_are_counted_by_reason():
     assert accepted == [True, True, False, True, False, True, False]
     c = rx.counters()
     assert c["rejected_by_reason"] == {"duplicate": 1, "reordered": 1, "truncated": 1}
-    assert c["lost"] == 2  # seq 3 skipped 3, seq 6 skipped 5 (both arrived late or never)
+    assert c["lost"] == 1  # seq 3 arrived late (reordered); seq 5 never came
     assert c["received"] + c["rejected"] == len(order)
+    genuine = c["received"] + c["rejected_by_reason"]["reordered"]  # distinct seqs seen
+    assert genuine + c["lost"] == 6  # the highest sequence number seen
 
 
 def test_streams_are_numbered_per_message_type():

@@ -43,7 +43,7 @@ def test_vectors_decode_to_their_fields():
     assert (header.msg_type, header.seq, header.send_time) == (wire.MsgType.SENSOR, 7, 1.5)
     assert messages.decode_sensor(payload) == (42, 0.021, (0.1, -0.2, 0.3, -0.4))
     _, payload = wire.decode(_vec("action_hmac"), key=b"secret")
-    assert messages.decode_action(payload) == (42, 3, 2, 1, (0.5, -0.5, 1.0, -1.0))
+    assert messages.decode_action(payload) == (42, 3, 2, 1, 0, (0.5, -0.5, 1.0, -1.0))
 
 
 @given(st.integers(0, 2**64 - 1), finite, st.tuples(finite, finite, finite, finite),
@@ -55,12 +55,22 @@ def test_sensor_round_trip(step, t, phi, seq, send_time):
     assert messages.decode_sensor(payload) == (step, t, phi)
 
 
+unit = st.floats(-1.0, 1.0)
+
+
 @given(st.integers(0, 2**64 - 1), st.integers(0, 2**32 - 1), st.integers(0, 2), st.integers(0, 2),
-       st.tuples(finite, finite, finite, finite), st.binary(min_size=1, max_size=32))
-def test_action_round_trip_with_hmac(step, version, mode, source, action, key):
+       st.integers(0, 1), st.tuples(unit, unit, unit, unit), st.binary(min_size=1, max_size=32))
+def test_action_round_trip_with_hmac(step, version, mode, source, flags, action, key):
     data = wire.encode(wire.MsgType.ACTION, 1, 0.0,
-                       messages.encode_action(step, version, mode, source, action), key)
-    assert messages.decode_action(wire.decode(data, key)[1]) == (step, version, mode, source, action)
+                       messages.encode_action(step, version, mode, source, action, flags), key)
+    assert messages.decode_action(wire.decode(data, key)[1]) == (
+        step, version, mode, source, flags, action)
+
+
+def test_action_outside_the_unit_box_is_refused():
+    for bad in (1.5, float("nan"), -float("inf")):
+        with pytest.raises(ProtocolError):
+            messages.decode_action(messages.encode_action(1, 1, 2, 1, (0.0, bad, 0.0, 0.0)))
 
 
 @given(st.lists(st.tuples(st.integers(0, 2**63), st.integers(0, 2**32 - 1), st.integers(0, 2),
@@ -128,3 +138,12 @@ def test_bad_payloads_are_decode_errors():
     bad["cost"] = np.nan
     with pytest.raises(ProtocolError):
         messages.decode_transitions(messages.encode_transitions(bad), 80)
+
+
+def test_the_protocol_doc_carries_the_same_vectors():
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[2] / "docs" / "protocol.md").read_text()
+    flat = "".join(line.strip() for line in doc.splitlines())
+    for name, parts in VECTORS.items():
+        assert "".join(parts) in flat, name

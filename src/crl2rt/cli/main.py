@@ -1,10 +1,11 @@
-"""``crl2rt``: the umbrella command (baselines, bench, run). Parses, loads config, runs, prints."""
+"""``crl2rt``: the umbrella command (baselines, bench, run, demo). Parses, loads config, runs, prints."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from crl2rt.cli import bench, run
 from crl2rt.cli.args import choices_list, overrides, positive
@@ -43,6 +44,54 @@ def cmd_baselines(args: argparse.Namespace) -> int:
 
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    from datetime import datetime
+
+    from tqdm import tqdm
+
+    from crl2rt.plots import plot_demo
+    from crl2rt.runtime.demo import run_demo
+
+    run_dir = args.run_dir or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S")
+    with tqdm(total=args.steps, desc="demo", unit="step", disable=args.json or args.quiet,
+              file=sys.stderr) as bar:
+        def progress(status: dict) -> None:
+            plant, edge, cloud = (status.get(r, {}) for r in ("plant", "edge", "cloud"))
+            bar.n = plant.get("steps", 0)
+            cost = edge.get("recent_cost")
+            bar.set_postfix_str(
+                f"{plant.get('control_hz', 0):,.0f} Hz | actor/classical "
+                f"{edge.get('actor_steps', 0)}/{edge.get('classical_steps', 0)} | "
+                f"weights v{edge.get('weight_version', 0)} | "
+                f"cost {cost:.4f} | updates {cloud.get('updates', 0)}" if cost is not None else
+                "starting", refresh=True)
+        report = run_demo(args.steps, run_dir, args.condition, args.controller, args.pacing,
+                          args.set, progress)
+    plot_demo(run_dir)
+    report["run_dir"] = str(run_dir)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"Loopback demo, {report['steps']} steps on {args.condition} with {args.controller} "
+          f"({report['pacing']}): {report['control_hz']:,.0f} steps/s, "
+          f"{report['weights_installed']} weight versions installed "
+          f"(last v{report['final_weight_version']}), "
+          f"{report['updates']} learner updates, {report['damage_events']} damage events")
+    by = report["cost_by_source"]
+    print(f"cost: last quarter {report['cost_last_quarter']:.5f}; classical steps "
+          f"{by['classical']:.5f}, actor steps " + (f"{by['actor']:.5f}" if by["actor"] else "none"))
+    print(f"{'edge stage':<16} {'count':>7} {'median µs':>10} {'p99 µs':>8} {'p99.9 µs':>9} {'max µs':>8}")
+    for name, st in report["latency_us"].items():
+        if st["count"]:
+            print(f"{name:<16} {int(st['count']):7d} {st['median_us']:10.2f} {st['p99_us']:8.2f} "
+                  f"{st['p999_us']:9.2f} {st['max_us']:8.1f}")
+    print(f"{'link':<14} {'sent':>8} {'received':>9} {'rejected':>9} {'lost':>6}")
+    for name, c in report["links"].items():
+        print(f"{name:<14} {c['sent']:8d} {c['received']:9d} {c['rejected']:9d} {c['lost']:6d}")
+    print(f"run directory: {run_dir} (report.json, edge_steps.npz, cost.png, latency.png, logs)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crl2rt", description="CRL2RT: real-time cloud/edge RL control of a tandem-wing platform.")
@@ -71,6 +120,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench.add_parser(sub)
     run.add_parser(sub)
+    demo = sub.add_parser("demo", help="loopback demo: plant, edge and cloud as processes on 127.0.0.1",
+                          description="Start the three roles on this machine, run, report, stop.")
+    demo.add_argument("--steps", type=positive(int), default=20_000,
+                      help="plant steps (default 20000 = 10 s of plant time)")
+    demo.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                      help="operating condition (default load1-60hz)")
+    demo.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                      help="classical controller (default pid)")
+    demo.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
+                      help="plant pacing (default lockstep)")
+    demo.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                      help="override a config value on every role")
+    demo.add_argument("--run-dir", type=Path, default=None, help="default runs/demo-<time>")
+    demo.add_argument("--json", action="store_true", help="print the report as JSON")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    demo.set_defaults(func=cmd_demo)
     return parser
 
 

@@ -41,6 +41,7 @@ def save(learner: Learner, path: str | Path) -> Path:
         "actor_opt": learner.actor_opt.state_dict(), "critic_opt": learner.critic_opt.state_dict(),
         "replay": learner.replay.state_dict(), "composer": comp,
         "segment_costs": _tensor(learner.segment_costs),
+        "segment_levels": _tensor(learner.segment_levels),
         "counters": dataclasses.asdict(learner.counters), "version": learner.version,
         "torch_rng": torch.get_rng_state(),
     }
@@ -72,6 +73,7 @@ def load(learner: Learner, path: str | Path) -> Learner:
         comp[key] = None if comp[key] is None else comp[key].cpu().numpy()
     learner.composer.load_state_dict(comp)
     learner.segment_costs[:] = state["segment_costs"].cpu().numpy()
+    learner.segment_levels[:] = state["segment_levels"].cpu().numpy()
     learner.counters = type(learner.counters)(**state["counters"])
     learner.version = int(state["version"])
     torch.set_rng_state(state["torch_rng"].cpu())

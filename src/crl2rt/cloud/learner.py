@@ -5,7 +5,9 @@ target (Eq. 41-42: delta = r + gamma Q(s', a') - Q(s, a), a' the action actually
 no bootstrap past a damage), then one actor step on ``actor_batch`` (16) states minimising
 Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tuples exist.
 ``observe(row)`` takes every edge transition; every ``segment_steps`` rows the policy composer
-(Alg. 2) decides the actor weights the next segment starts from. ``export()`` gives the actor
+(Alg. 2) decides the actor weights the next segment starts from, judging the segment by its
+cost relative to the cost of not tracking at all (lambda sum |r_k| over the segment), so that
+the random amplitude schedule does not decide which segment looks better. ``export()`` gives the actor
 as an edge weight blob with a new version number. Sans-IO: rows in, blobs out; no clock.
 """
 
@@ -67,6 +69,10 @@ class Learner:
         self.composer = PolicyComposer(cfg.composer, lc.gamma, self.seed)
         self.composer.begin(self._theta())
         self.segment_costs = np.zeros(cfg.composer.segment_steps)
+        self.segment_levels = np.zeros(cfg.composer.segment_steps)
+        n_hist = 8 * (cfg.task.history + 1)  # the current commands r_k follow the (o, a) pairs
+        self._command_slice = slice(tr.HEADER + n_hist, tr.HEADER + n_hist + 4)
+        self._level_scale = cfg.task.cost_scale * cfg.task.angle_scale_rad
         self.counters = LearnerCounters()
         self.version = 0
         self.last_losses = (float("nan"), float("nan"))
@@ -79,9 +85,12 @@ class Learner:
             c.tuples += 1
         L = self.cfg.composer.segment_steps
         self.segment_costs[c.rows % L] = row[tr.COST]
+        # the cost of not tracking at all, lambda sum |r_k|, from the commands in the state
+        self.segment_levels[c.rows % L] = self._level_scale * np.abs(row[self._command_slice]).sum()
         c.rows += 1
         if self.cfg.composer.enabled and c.rows % L == 0:
-            decision = self.composer.end_segment(self.segment_costs, self._theta())
+            relative = self.segment_costs / max(float(self.segment_levels.mean()), 1e-9)
+            decision = self.composer.end_segment(relative, self._theta())
             self._set_theta(decision.theta)
             c.segments += 1
             c.branches[decision.branch] = c.branches.get(decision.branch, 0) + 1

@@ -235,7 +235,8 @@ class EdgeConfig:
     controller: str = param(choices=("pid", "apid", "mrac"), source="paper")
     classical_steps: int = param(lo=1, hi=1000, source="paper")
     actor_steps: int = param(lo=0, hi=1000, source="paper")
-    ticp: float = param(lo=0, hi=1, source="assumed")
+    ticp: float = param(lo=0, hi=1, source="calibrated")
+    shield_deg: float = param(lo=0, hi=180, source="assumed", unit="deg")
     gc_freeze: bool = param(source="assumed")
 
 

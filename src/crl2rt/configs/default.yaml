@@ -104,13 +104,14 @@ network:                   # actor on edge and cloud, critic on the cloud only
   actor_activation: tanh
   actor_output: tanh       # actions in [-1, 1]
   critic_hidden: [128, 128, 64, 64, 32, 32]   # seven linear layers (Fig. 8), sized for a CPU [assumed]
-  critic_activation: relu
+  critic_activation: tanh   # relu critics died under Lion's sign updates here (docs/learning.md) [calibrated]
 
 edge:                      # time-interleaving, Alg. 1
   controller: pid          # the classical controller in the interleave: pid | apid | mrac
   classical_steps: 1       # classical steps per cycle (even k with the paper's 1:1)  [paper]
   actor_steps: 1           # actor steps per cycle (odd k); 0 = classical only        [paper]
-  ticp: 0.05               # ε_TICP, Eq. 55: classical gain drawn in [1 - ε, 1 + ε]   [assumed]
+  ticp: 0.3                # ε_TICP, Eq. 55: offset in [-ε, ε] on classical actions  [calibrated]
+  shield_deg: 45.0         # actor's turn given to the classical controller while |E| > this; 0 = off [assumed]
   gc_freeze: true          # gc.freeze() after start-up, collector off in the loop
 
 learner:                   # Section VI-B

@@ -5,11 +5,12 @@ state (Eq. 76), the cost (Eq. 17), then either the classical controller or the N
 the time-interleaved schedule (Alg. 1: within each cycle of ``classical_steps +
 actor_steps`` steps, the first are classical; the paper's 1:1 gives even k classical, odd k
 actor). Safety: every action is clamped to [-1, 1]; an actor output that is not finite is
-replaced by the classical action for that step and counted. In the classical slots a seeded
-offset drawn uniformly in [-ε, ε] is added to the classical action (ε_TICP, Eq. 55: the
-perturbed time-interleaved capability). New weights are validated by ``offer_weights`` off
-the per-step path and installed by one reference swap in the next classical slot (Eq. 37);
-the previous version is kept for ``rollback``.
+replaced by the classical action for that step and counted (``fallbacks``), and so is the
+actor's turn while some wing's tracking error exceeds ``edge.shield_deg`` (``shielded``).
+In the classical slots a seeded offset drawn uniformly in [-ε, ε] is added to the classical
+action (ε_TICP, Eq. 55: the perturbed time-interleaved capability). New weights are
+validated by ``offer_weights`` off the per-step path and installed by one reference swap in
+the next classical slot (Eq. 37); the previous version is kept for ``rollback``.
 
 Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
 with the ``timer`` the entry point passes (``time.perf_counter_ns``) or not at all. After
@@ -75,6 +76,7 @@ class EdgeCounters:
     classical: int = 0
     actor: int = 0
     fallbacks: int = 0
+    shielded: int = 0
     bad_sensor: int = 0
     skipped_steps: int = 0
     stale_steps: int = 0
@@ -101,6 +103,7 @@ class EdgeNode:
         self.dt = cfg.sim.dt
         self.cost_scale = cfg.task.cost_scale
         self.damage_limit = damage_limit_rad(cfg.task.damage_deg)
+        self.shield_rad = math.radians(e.shield_deg)
         self.shape = cfg.network.actor_shape(cfg.task.state_dim)
         self.layout = tr.TransitionLayout(cfg.task.state_dim)
         self.cpg = CPG(cfg, seed=seed)
@@ -228,14 +231,19 @@ class EdgeNode:
         actor_slot = (not self.forced_classical and self.active is not None
                       and (step_index - self._origin) % self.cycle >= self.classical_steps)
         if actor_slot:
-            self.actor.infer(self.active, self.state, action)
-            if _clamp_checked(action):
+            shielded = self.shield_rad > 0.0 and is_damage(ref, phi, self.shield_rad)
+            if not shielded:
+                self.actor.infer(self.active, self.state, action)
+            if not shielded and _clamp_checked(action):
                 source = tr.SOURCE_ACTOR
                 c.actor += 1
             else:
                 self._classical(step_index, ref, phi, action, perturb=False)
                 source = tr.SOURCE_FALLBACK
-                c.fallbacks += 1
+                if shielded:
+                    c.shielded += 1
+                else:
+                    c.fallbacks += 1
             t4 = timer() if timer else 0
             self._record(self._stage["actor"], t4 - t3)
         else:

@@ -64,6 +64,10 @@ class StageTelemetry:
             return float(self.maxima[stage])
         return float(min(self.edges[b], self.maxima[stage]))
 
+    def histogram(self, stage: int) -> dict[str, list]:
+        """Bin edges (µs) and counts of one stage, without the under/overflow bins."""
+        return {"edges_us": (self.edges * 1e6).tolist(), "counts": self.counts[stage, 1:-1].tolist()}
+
     def summary(self) -> dict[str, dict[str, float]]:
         """Per stage: count, median, p99, p99.9 and max in µs; plus the slowest control frequency."""
         out: dict[str, dict[str, float]] = {}

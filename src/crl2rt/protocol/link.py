@@ -1,11 +1,13 @@
 """Per-stream link state: sequence numbers out, duplicate/reordered/stale rejection in, counters.
 
 A stream is one direction of one message type between two roles (e.g. SENSOR plant->edge).
-The sender numbers each stream's datagrams 1, 2, 3, ...; the receiver accepts a datagram only if its
-sequence number is above the highest accepted so far (a lower one is ``reordered``, an equal
-one ``duplicate``) and, when ``max_age`` is set, its send timestamp is no older than that
-against the newest accepted (``stale``). Every datagram offered is counted once: accepted, or
-rejected under exactly one reason; a jump in sequence numbers is counted as ``lost``.
+The sender numbers each stream's datagrams 1, 2, 3, ...; the receiver accepts a datagram only
+if its sequence number is above the highest accepted so far (a lower one that was skipped is
+``reordered``, any other repeat ``duplicate``) and, when ``max_age`` is set, its send
+timestamp is no older than that against the newest accepted (``stale``). Every datagram
+offered is counted once: accepted, or rejected under exactly one reason; skipped sequence
+numbers are ``lost`` until they arrive late. So for a stream without duplication or
+corruption in transit, sent = received + rejected + lost once the sender's tail is counted.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from collections import Counter
 
 from crl2rt.errors import ProtocolError
 from crl2rt.protocol import wire
+
+MISSING_WINDOW = 4096  # skipped sequence numbers remembered per stream, to recognise late ones
 
 
 class Sender:
@@ -41,7 +45,8 @@ class Receiver:
         self.newest_time: dict[int, float] = {}
         self.received = 0
         self.rejected: Counter[str] = Counter()
-        self.lost = 0
+        self.lost = 0  # sequence numbers skipped and not (yet) seen late
+        self._missing: dict[int, set[int]] = {}
 
     def accept(self, data: bytes | bytearray | memoryview) -> tuple[wire.Header, memoryview] | None:
         """The header and payload of a good, fresh datagram; None (counted) for any other."""
@@ -52,17 +57,25 @@ class Receiver:
             return None
         t = header.msg_type
         last = self.highest.get(t, 0)
-        if header.seq == last:
-            self.rejected["duplicate"] += 1
-            return None
-        if header.seq < last:
-            self.rejected["reordered"] += 1
+        if header.seq <= last:
+            missing = self._missing.get(t)
+            if missing is not None and header.seq in missing:  # late: no longer lost
+                missing.discard(header.seq)
+                self.lost -= 1
+                self.rejected["reordered"] += 1
+            else:
+                self.rejected["duplicate"] += 1
             return None
         if self.max_age is not None and t in self.newest_time and (
                 header.send_time < self.newest_time[t] - self.max_age):
             self.rejected["stale"] += 1
             return None
-        self.lost += header.seq - last - 1
+        gap = header.seq - last - 1
+        if gap > 0:
+            self.lost += gap
+            missing = self._missing.setdefault(t, set())
+            if len(missing) + gap <= MISSING_WINDOW:
+                missing.update(range(last + 1, header.seq))
         self.highest[t] = header.seq
         self.newest_time[t] = max(header.send_time, self.newest_time.get(t, header.send_time))
         self.received += 1

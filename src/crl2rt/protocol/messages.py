@@ -3,7 +3,7 @@
 Hot (every step, fixed size, checked exactly):
 
     SENSOR        <Q d 4d           step, sim time (s), flap angles phi_1..4 (rad)       48 B
-    ACTION        <Q I B B 2x 4d    step, weight version, mode, source, actions a_1..4   48 B
+    ACTION        <Q I B B H 4d     step, weight version, mode, source, flags, a_1..4    48 B
     TRANSITIONS   <H H, rows        count, state_dim, then ``count`` rows of
                   <Q I B B f, (state_dim + 4)f   step, version, source, damage, cost,
                                     state s_k, action a_k (float32)              18 + 4(D+4) B
@@ -21,10 +21,12 @@ import struct
 import msgpack
 import numpy as np
 
+from crl2rt.edge import transition as tr
 from crl2rt.errors import ProtocolError
 
 SENSOR = struct.Struct("<Qd4d")
-ACTION = struct.Struct("<QIBB2x4d")
+ACTION = struct.Struct("<QIBBH4d")
+ACTION_RESET = 1  # ACTION flags bit 0: the edge saw damage, restart the plant from rest
 BATCH = struct.Struct("<HH")
 CHUNK = struct.Struct("<IHHI32s")
 MAX_COLD = 1024
@@ -53,16 +55,21 @@ def decode_sensor(payload) -> tuple[int, float, tuple[float, float, float, float
     return step, t, (p0, p1, p2, p3)
 
 
-def encode_action(step: int, version: int, mode: int, source: int, action) -> bytes:
-    return ACTION.pack(step, version, mode, source, action[0], action[1], action[2], action[3])
+def encode_action(step: int, version: int, mode: int, source: int, action, flags: int = 0) -> bytes:
+    return ACTION.pack(step, version, mode, source, flags, action[0], action[1], action[2],
+                       action[3])
 
 
-def decode_action(payload) -> tuple[int, int, int, int, tuple[float, float, float, float]]:
+def decode_action(payload) -> tuple[int, int, int, int, int, tuple[float, float, float, float]]:
+    """(step, weight version, mode, source, flags, actions); actions finite and in [-1, 1]."""
     _exact(payload, ACTION.size, "ACTION")
-    step, version, mode, source, a0, a1, a2, a3 = ACTION.unpack_from(payload)
-    if mode >= len(MODES) or source > 2:
-        raise ProtocolError("decode", f"ACTION mode {mode} / source {source} out of range")
-    return step, version, mode, source, (a0, a1, a2, a3)
+    step, version, mode, source, flags, a0, a1, a2, a3 = ACTION.unpack_from(payload)
+    if mode >= len(MODES) or source > 2 or flags & ~ACTION_RESET:
+        raise ProtocolError("decode", f"ACTION mode {mode} / source {source} / flags {flags}")
+    for a in (a0, a1, a2, a3):
+        if not -1.0 <= a <= 1.0:  # also refuses NaN
+            raise ProtocolError("decode", f"ACTION value {a} outside [-1, 1]")
+    return step, version, mode, source, flags, (a0, a1, a2, a3)
 
 
 def rows_per_datagram(state_dim: int, room: int) -> int:
@@ -91,6 +98,30 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
     if (rows["source"] > 2).any() or (rows["damage"] > 1).any():
         raise ProtocolError("decode", "TRANSITIONS source/damage out of range")
     return rows
+
+
+def pack_row(flat: np.ndarray, layout: tr.TransitionLayout, out: np.ndarray) -> None:
+    """The edge's float64 transition row (edge/transition.py) into one wire row."""
+    out["step"] = int(flat[tr.STEP])
+    out["version"] = int(flat[tr.VERSION])
+    out["source"] = int(flat[tr.SOURCE])
+    out["damage"] = int(flat[tr.DAMAGE])
+    out["cost"] = flat[tr.COST]
+    out["state"] = flat[layout.state]
+    out["action"] = flat[layout.action]
+
+
+def unpack_rows(rows: np.ndarray, layout: tr.TransitionLayout) -> np.ndarray:
+    """Wire rows back into float64 transition rows, shape (n, layout.width)."""
+    flat = np.zeros((len(rows), layout.width))
+    flat[:, tr.STEP] = rows["step"]
+    flat[:, tr.SOURCE] = rows["source"]
+    flat[:, tr.VERSION] = rows["version"]
+    flat[:, tr.COST] = rows["cost"]
+    flat[:, tr.DAMAGE] = rows["damage"]
+    flat[:, layout.state] = rows["state"]
+    flat[:, layout.action] = rows["action"]
+    return flat
 
 
 def encode_chunk(version: int, index: int, count: int, blob_len: int, digest: bytes, data: bytes) -> bytes:

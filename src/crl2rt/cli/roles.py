@@ -1,0 +1,174 @@
+"""``crl2rt-plant``, ``crl2rt-edge``, ``crl2rt-cloud``: one role each, on three hosts or one.
+
+Each: parse, load the config (the same on every host: the handshake compares its hash),
+bind, handshake with its peers, run until done or SIGINT/SIGTERM, then print a final
+counters line to stderr and (``--report``) write the JSON report. ``--status`` prints a JSON
+status line to stdout every second (what ``crl2rt demo`` reads). Logging is configured here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import time
+from pathlib import Path
+
+from crl2rt.cli.args import overrides, positive
+from crl2rt.errors import Crl2rtError
+from crl2rt.paper import CONDITIONS, CONTROLLERS
+
+log = logging.getLogger("crl2rt")
+
+
+def _address(text: str):
+    from crl2rt.protocol.udp import parse_address
+
+    try:
+        return parse_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _parser(role: str, peers: list[str], default_port: int) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=f"crl2rt-{role}", description=f"The CRL2RT {role} role.")
+    p.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                   help="operating condition (default load1-60hz; the same on every role)")
+    p.add_argument("--config", default=None, help="YAML config (default: the shipped default)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config value (the same on every role)")
+    p.add_argument("--bind", type=_address, default=("0.0.0.0", default_port),
+                   help=f"HOST:PORT to listen on (default 0.0.0.0:{default_port})")
+    for peer, port in zip(peers, ({"plant": 9100, "edge": 9101, "cloud": 9102}[q] for q in peers),
+                          strict=True):
+        p.add_argument(f"--{peer}", type=_address, default=("127.0.0.1", port),
+                       help=f"the {peer} role's HOST:PORT (default 127.0.0.1:{port})")
+    p.add_argument("--key-file", type=Path, default=None,
+                   help="shared secret: datagrams carry an HMAC-SHA256 tag (same file everywhere)")
+    p.add_argument("--report", type=Path, default=None, help="write the final JSON report here")
+    p.add_argument("--status", action="store_true", help="JSON status lines on stdout, 1/s")
+    p.add_argument("--log-level", default="WARNING", help="logging level (default WARNING)")
+    return p
+
+
+def _run(role: str, args: argparse.Namespace, make) -> int:
+    logging.basicConfig(level=args.log_level.upper(), format=f"crl2rt-{role} %(levelname)s %(message)s")
+    stopping = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stopping.append(True))
+    try:
+        from crl2rt.config import load_config
+        from crl2rt.runtime.peers import Peers
+
+        cfg = load_config(args.config, args.condition, overrides(args.set))
+        key = args.key_file.read_bytes().strip() if args.key_file else None
+        peers = {name: getattr(args, name) for name in ("plant", "edge", "cloud")
+                 if hasattr(args, name) and getattr(args, name) is not None}
+        net = Peers(role, cfg.hash(), args.bind, peers, key)
+        worker = make(cfg, net)
+    except (Crl2rtError, OSError) as exc:
+        print(f"crl2rt-{role}: error: {exc}", file=sys.stderr)
+        return 2
+
+    def status(s: dict) -> None:
+        if args.status:
+            print(json.dumps(s), flush=True)
+
+    code = 0
+    try:
+        worker.run(time.monotonic, lambda: bool(stopping), status)
+    except Crl2rtError as exc:  # a handshake mismatch, a bad config
+        print(f"crl2rt-{role}: error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):  # stopping now: a late signal must not kill
+            signal.signal(sig, signal.SIG_IGN)        # the report, the log or the checkpoint
+        report = worker.report()
+        net.close()
+        if args.report:
+            args.report.parent.mkdir(parents=True, exist_ok=True)
+            args.report.write_text(json.dumps(report, indent=2) + "\n")
+        finish = getattr(worker, "finish", None)
+        if finish:
+            finish()
+        links = ", ".join(f"{r}: sent {c['sent']} recv {c['received']} rej {c['rejected']}"
+                          for r, c in report["links"].items())
+        print(f"crl2rt-{role}: stopped; {links}", file=sys.stderr)
+    return code
+
+
+def plant_main(argv: list[str] | None = None) -> int:
+    p = _parser("plant", ["edge"], 9100)
+    p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
+                   help="lockstep: one step per ACTION; realtime: 2000 Hz wall clock")
+    p.add_argument("--steps", type=positive(int), default=None, help="stop after this many steps")
+    args = p.parse_args(argv)
+
+    def make(cfg, net):
+        from crl2rt.runtime.plant_role import PlantRole
+
+        return PlantRole(cfg, net, args.pacing, args.steps)
+    return _run("plant", args, make)
+
+
+def edge_main(argv: list[str] | None = None) -> int:
+    p = _parser("edge", ["plant", "cloud"], 9101)
+    p.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="classical controller (default: edge.controller from the config)")
+    p.add_argument("--classical-only", action="store_true", help="never run the actor")
+    p.add_argument("--no-cloud", action="store_true", help="run without a cloud (classical only)")
+    p.add_argument("--log", type=Path, default=None, help="write per-step cost/source/version (.npz)")
+    args = p.parse_args(argv)
+    if args.no_cloud:
+        args.cloud = None
+        args.classical_only = True
+
+    class Worker:
+        def __init__(self, cfg, net):
+            from crl2rt.runtime.edge_role import EdgeRole
+
+            self.role = EdgeRole(cfg, net, args.controller, args.classical_only)
+            self.run, self.report = self.role.run, self.role.report
+
+        def finish(self):
+            if args.log:
+                args.log.parent.mkdir(parents=True, exist_ok=True)
+                self.role.save_log(args.log)
+    return _run("edge", args, Worker)
+
+
+def cloud_main(argv: list[str] | None = None) -> int:
+    p = _parser("cloud", ["edge"], 9102)
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None,
+                   help="learner device (default: learner.device from the config)")
+    p.add_argument("--chunk-size", type=positive(int), default=1024,
+                   help="weight chunk payload bytes (default 1024, under a 1500-byte MTU)")
+    p.add_argument("--checkpoint", type=Path, default=None, help="save the learner here at exit")
+    p.add_argument("--resume", type=Path, default=None, help="resume the learner from a checkpoint")
+    args = p.parse_args(argv)
+    if args.chunk_size > 1380:
+        p.error(f"--chunk-size {args.chunk_size} does not fit one datagram; at most 1380")
+
+    class Worker:
+        def __init__(self, cfg, net):
+            from crl2rt.runtime.cloud_role import CloudRole
+
+            self.role = CloudRole(cfg, net, args.device, args.chunk_size)
+            if args.resume:
+                from crl2rt.cloud import checkpoint
+
+                checkpoint.load(self.role.learner, args.resume)
+            self.run, self.report = self.role.run, self.role.report
+
+        def finish(self):
+            if args.checkpoint:
+                from crl2rt.cloud import checkpoint
+
+                checkpoint.save(self.role.learner, args.checkpoint)
+    return _run("cloud", args, Worker)
+
+
+if __name__ == "__main__":
+    sys.exit({"plant": plant_main, "edge": edge_main, "cloud": cloud_main}[sys.argv.pop(1)]())

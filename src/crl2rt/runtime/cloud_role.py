@@ -1,0 +1,117 @@
+"""The cloud role: the learner behind the wire, training while transitions stream in.
+
+TRANSITIONS from the edge are unpacked into rows and observed by the learner (replay and
+composer); updates are owed at ``runner.updates_per_step`` per row received and run in
+slices of at most ``slice_s`` between socket polls, so the trainer never starves the link; a
+backlog beyond ``max_backlog`` updates is dropped and counted (the trainer cannot keep up
+with 2000 rows/s on a small CPU: the report says how far it fell behind). Every
+``runner.publish_every`` updates the actor is exported and its chunks sent; the newest
+version is re-sent every ``resend_s`` until the edge's heartbeat reports it installed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from crl2rt.config import Config
+from crl2rt.errors import ProtocolError
+from crl2rt.protocol import chunks, messages
+from crl2rt.protocol.wire import MsgType
+from crl2rt.runtime.peers import Peers
+
+
+class CloudRole:
+    def __init__(self, cfg: Config, peers: Peers, device: str | None = None,
+                 chunk_size: int = 1024, slice_s: float = 0.005, max_backlog: float = 2000.0,
+                 resend_s: float = 0.3) -> None:
+        from crl2rt.cloud.learner import Learner
+
+        self.cfg, self.peers = cfg, peers
+        self.learner = Learner(cfg, device)
+        self.chunk_size, self.slice_s, self.max_backlog, self.resend_s = (
+            chunk_size, slice_s, max_backlog, resend_s)
+        self.layout = self.learner.replay.layout
+        self.rows_in = 0
+        self.due = 0.0
+        self.dropped_updates = 0
+        self.since_publish = 0
+        self.edge_version = 0
+        self._chunks: list[bytes] = []
+        self._chunk_version = 0
+        self._last_send = -math.inf
+
+    def _on_transitions(self, link, payload) -> None:
+        try:
+            rows = messages.decode_transitions(payload, self.cfg.task.state_dim)
+        except ProtocolError as exc:
+            link.rx.reject(exc.reason)
+            return
+        for row in messages.unpack_rows(rows, self.layout):
+            self.learner.observe(row)
+        self.rows_in += len(rows)
+        self.due += self.cfg.runner.updates_per_step * len(rows)
+        if self.due > self.max_backlog:
+            self.dropped_updates += int(self.due - self.max_backlog)
+            self.due = self.max_backlog
+
+    def _train(self, clock: Callable[[], float]) -> None:
+        end = clock() + self.slice_s
+        while self.due >= 1.0 and clock() < end:
+            self.due -= 1.0
+            if self.learner.update():
+                self.since_publish += 1
+        if self.since_publish >= self.cfg.runner.publish_every:
+            self.since_publish = 0
+            blob, version = self.learner.export()
+            self._chunks = chunks.split(blob, version, self.chunk_size)
+            self._chunk_version = version
+            self._last_send = -math.inf
+
+    def _send_weights(self, now: float) -> None:
+        if (self._chunks and self.edge_version < self._chunk_version
+                and now - self._last_send >= self.resend_s):
+            self._last_send = now
+            for c in self._chunks:
+                self.peers.send("edge", MsgType.WEIGHTS_CHUNK, c, now)
+
+    def run(self, clock: Callable[[], float], stop: Callable[[], bool], on_status=None) -> None:
+        peers = self.peers
+        last_status = -math.inf
+        while not stop() and not peers.links["edge"].said_bye:
+            now = clock()
+            peers.say_hello(now)
+            for link, header, payload in peers.poll(now):
+                if header.msg_type == MsgType.TRANSITIONS:
+                    self._on_transitions(link, payload)
+                elif header.msg_type == MsgType.HEARTBEAT:
+                    try:
+                        version = messages.decode_cold(payload).get("weights_version", 0)
+                    except ProtocolError as exc:
+                        link.rx.reject(exc.reason)
+                        continue
+                    if isinstance(version, int):
+                        self.edge_version = max(self.edge_version, version)
+                else:
+                    link.rx.reject("unexpected")
+            if peers.ready("edge"):
+                self._train(clock)
+                self._send_weights(clock())
+            if on_status is not None and now - last_status >= 1.0:
+                last_status = now
+                on_status(self.status())
+            if self.due < 1.0:
+                peers.endpoint.wait(0.01)
+        peers.bye(clock())
+
+    def status(self) -> dict:
+        c = self.learner.counters
+        return {"role": "cloud", "edge_ready": self.peers.links["edge"].ready,
+                "rows": self.rows_in, "updates": c.updates,
+                "published_version": self._chunk_version, "edge_version": self.edge_version,
+                "dropped_updates": self.dropped_updates, "device": str(self.learner.device)}
+
+    def report(self) -> dict:
+        c = self.learner.counters
+        return {**self.status(), "segments": c.segments, "branches": dict(c.branches),
+                **self.peers.counters()}

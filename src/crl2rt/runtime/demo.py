@@ -1,0 +1,176 @@
+"""The loopback demo: the three roles as separate processes on 127.0.0.1, watched and reported.
+
+Starts ``crl2rt-cloud``, waits for it to listen, starts ``crl2rt-edge``, waits for the edge's
+handshake with the cloud, then starts ``crl2rt-plant`` for ``steps`` steps. Reads each role's
+JSON status lines for live progress; stops all of them when the plant is done, on Ctrl-C, or
+as soon as one dies. The report joins the three roles' reports: control rate, the edge's
+per-stage latency table, cost by controller and over time, weight versions installed, and
+per-link packet counters (sent by one end, received / rejected by the other, the rest lost).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import selectors
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from crl2rt.errors import Crl2rtError
+
+LINKS = (("plant", "edge"), ("edge", "plant"), ("edge", "cloud"), ("cloud", "edge"))
+
+
+class DemoError(Crl2rtError):
+    """A role failed to start, died, or did not answer in time."""
+
+
+def free_ports(n: int) -> list[int]:
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    try:
+        for s in socks:
+            s.bind(("127.0.0.1", 0))
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+class Role:
+    def __init__(self, name: str, argv: list[str], run_dir: Path) -> None:
+        self.name = name
+        self.stderr = open(run_dir / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen([sys.executable, "-m", "crl2rt.cli.roles", name, *argv],
+                                     stdout=subprocess.PIPE, stderr=self.stderr, text=True,
+                                     bufsize=1, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.status: dict[str, Any] = {}
+        os.set_blocking(self.proc.stdout.fileno(), False)
+        self._partial = ""
+
+    def read(self) -> None:
+        chunk = self.proc.stdout.read() or ""
+        lines = (self._partial + chunk).split("\n")
+        self._partial = lines.pop()
+        for line in lines:
+            if line.strip():
+                with contextlib.suppress(json.JSONDecodeError):  # a stray line is not fatal
+                    self.status = json.loads(line)
+
+    def stop(self, grace: float = 0.0, timeout: float = 30.0) -> int:
+        """Let it finish on its own for ``grace`` s (it has the peer's BYE), then SIGINT."""
+        try:
+            self.proc.wait(grace)
+        except subprocess.TimeoutExpired:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.stderr.close()
+        return self.proc.returncode
+
+
+def _wait_for(roles: list[Role], sel, until, timeout: float, what: str) -> None:
+    end = time.monotonic() + timeout
+    while not until():
+        for r in roles:
+            if r.proc.poll() is not None:
+                raise DemoError(f"crl2rt-{r.name} exited with {r.proc.returncode} while {what}; "
+                                f"see {r.stderr.name}")
+        if time.monotonic() > end:
+            raise DemoError(f"timed out after {timeout:g} s {what}")
+        for key, _ in sel.select(0.1):
+            key.data.read()
+
+
+def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controller: str = "pid",
+             pacing: str = "lockstep", sets: list[str] | None = None, progress=None) -> dict[str, Any]:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    p_plant, p_edge, p_cloud = free_ports(3)
+    addr = {"plant": f"127.0.0.1:{p_plant}", "edge": f"127.0.0.1:{p_edge}",
+            "cloud": f"127.0.0.1:{p_cloud}"}
+    common = ["--condition", condition, "--status"]
+    for s in sets or []:
+        common += ["--set", s]
+    sel = selectors.DefaultSelector()
+    roles: list[Role] = []
+
+    def start(name: str, argv: list[str]) -> Role:
+        role = Role(name, [*common, "--bind", addr[name], "--report", str(run_dir / f"{name}.json"),
+                           *argv], run_dir)
+        sel.register(role.proc.stdout, selectors.EVENT_READ, role)
+        roles.append(role)
+        return role
+
+    started = time.monotonic()
+    try:
+        cloud = start("cloud", ["--edge", addr["edge"], "--checkpoint", str(run_dir / "learner.pt")])
+        _wait_for(roles, sel, lambda: bool(cloud.status), 120, "waiting for the cloud to start")
+        edge = start("edge", ["--plant", addr["plant"], "--cloud", addr["cloud"], "--controller",
+                              controller, "--log", str(run_dir / "edge_steps.npz")])
+        _wait_for(roles, sel, lambda: edge.status.get("cloud_ready", False), 60,
+                  "waiting for the edge-cloud handshake")
+        plant = start("plant", ["--edge", addr["edge"], "--steps", str(steps), "--pacing", pacing])
+        while plant.proc.poll() is None:
+            for r in roles:  # exit 0 is a clean stop on the plant's BYE; anything else a death
+                if r is not plant and r.proc.poll() not in (None, 0):
+                    raise DemoError(f"crl2rt-{r.name} died (exit {r.proc.returncode}); "
+                                    f"see {r.stderr.name}")
+            for key, _ in sel.select(0.2):
+                key.data.read()
+            if progress is not None:
+                progress({r.name: r.status for r in roles})
+        if plant.proc.returncode != 0:
+            raise DemoError(f"crl2rt-plant exited with {plant.proc.returncode}; see {plant.stderr.name}")
+    finally:
+        grace = 10.0 if roles and roles[-1].name == "plant" and roles[-1].proc.poll() == 0 else 0.0
+        codes = {r.name: r.stop(grace) for r in reversed(roles)}
+        sel.close()
+    report = build_report(run_dir)
+    if report["steps"] < steps:
+        raise DemoError(f"the plant stopped after {report['steps']} of {steps} steps; "
+                        f"see the logs in {run_dir}")
+    report["wall_s"] = time.monotonic() - started
+    report["exit_codes"] = codes
+    (run_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def build_report(run_dir: Path) -> dict[str, Any]:
+    reports = {r: json.loads((run_dir / f"{r}.json").read_text()) for r in ("plant", "edge", "cloud")}
+    links = {}
+    for src, dst in LINKS:
+        sent = reports[src]["links"][dst]["sent"]
+        recv = reports[dst]["links"][src]
+        lost = sent - recv["received"] - recv["rejected"]
+        links[f"{src}->{dst}"] = {"sent": sent, "received": recv["received"],
+                                  "rejected": recv["rejected"], "lost": lost,
+                                  "rejected_by_reason": recv["rejected_by_reason"]}
+    log = np.load(run_dir / "edge_steps.npz")
+    cost, source, version = log["cost"], log["source"], log["version"]
+    n = len(cost)
+    q = cost[-max(1, n // 4) :] if n else cost
+    edge = reports["edge"]["edge"]
+    return {
+        "steps": reports["plant"]["steps"], "pacing": reports["plant"]["pacing"],
+        "control_hz": reports["plant"]["control_hz"],
+        "missed_deadlines": reports["plant"]["missed_deadlines"],
+        "weights_installed": edge["counters"]["installs"],
+        "final_weight_version": edge["weight_version"],
+        "cost_last_quarter": float(q.mean()) if n else None,
+        "cost_by_source": {name: float(cost[source == i].mean()) if np.any(source == i) else None
+                           for i, name in enumerate(("classical", "actor", "fallback"))},
+        "damage_events": edge["counters"]["damage"],
+        "updates": reports["cloud"]["updates"], "dropped_updates": reports["cloud"]["dropped_updates"],
+        "latency_us": edge["latency"], "links": links,
+        "versions_seen": sorted({int(v) for v in np.unique(version)}) if n else [],
+    }

@@ -1,0 +1,186 @@
+"""The edge role: the edge node behind the wire.
+
+Per SENSOR from the plant: unpack, ``EdgeNode.step``, ACTION back (flagged reset after a
+damage event), then the transition row packed into the current TRANSITIONS batch (sent to
+the cloud when full). Between steps: weight chunks from the cloud are reassembled and offered
+to the node (validated there, installed in its next classical slot), and a HEARTBEAT carrying
+the installed version goes to the cloud every ``heartbeat_s``. All per-stage times go into the
+node's telemetry. The cloud silent for ``cloud_timeout_s`` (after it was heard): classical
+only, said in the status, until it is heard again. The plant needs no cloud to be controlled.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from crl2rt.config import Config
+from crl2rt.edge import transition as tr
+from crl2rt.edge.hygiene import realtime_loop
+from crl2rt.edge.node import EdgeNode
+from crl2rt.errors import ProtocolError, WeightBlobError
+from crl2rt.protocol import chunks, messages
+from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE, MsgType
+from crl2rt.runtime.peers import Peers
+
+MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
+
+
+class EdgeRole:
+    def __init__(self, cfg: Config, peers: Peers, controller: str | None = None,
+                 classical_only: bool = False, log_steps: int = 2_000_000,
+                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 2.0) -> None:
+        self.cfg, self.peers = cfg, peers
+        self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only,
+                             timer=time.perf_counter_ns)
+        self.classical_only = classical_only
+        self.layout = self.node.layout
+        per = messages.rows_per_datagram(cfg.task.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)
+        self.batch = np.zeros(per, dtype=messages.row_dtype(cfg.task.state_dim))
+        self.batched = 0
+        self.reassembler = chunks.Reassembler()
+        self.heartbeat_s, self.cloud_timeout_s = heartbeat_s, cloud_timeout_s
+        self.phi = np.zeros(4)
+        self._reset_pending = False
+        self._started = False
+        self.cloud_silent = False
+        n = log_steps
+        self.log_cost, self.log_source = np.zeros(n, np.float32), np.zeros(n, np.int8)
+        self.log_version = np.zeros(n, np.int32)
+        self.logged = 0
+        self.transitions_sent = 0
+        self.rejected_blobs: dict[str, int] = {}
+        idx = self.node.telemetry.index
+        self._st = {k: idx[k] for k in ("sensor_unpack", "action_pack", "send", "transition_pack",
+                                        "total")}
+
+    # -- per SENSOR -------------------------------------------------------------------------
+    def _on_sensor(self, link, payload, now: float, clock_ns) -> None:
+        tel, st = self.node.telemetry, self._st
+        t0 = clock_ns()
+        try:
+            step, _sim_time, phi = messages.decode_sensor(payload)
+        except ProtocolError as exc:
+            link.rx.reject(exc.reason)
+            return
+        self.phi[:] = phi
+        if not self._started or self._reset_pending:
+            self.node.reset(self.phi, step)  # a (new) life starts at this reading
+            self._started, self._reset_pending = True, False
+        t1 = clock_ns()
+        node = self.node
+        action = node.step(step, self.phi, now)
+        row = node.transition
+        damage = bool(row[tr.DAMAGE])
+        t2 = clock_ns()
+        data = messages.encode_action(step, node.version, MODE_CODES[node.mode], int(row[tr.SOURCE]),
+                                      action, messages.ACTION_RESET if damage else 0)
+        t3 = clock_ns()
+        self.peers.send("plant", MsgType.ACTION, data, now)
+        t4 = clock_ns()
+        if row[tr.STEP] == step:  # a fresh step (not a duplicate reading)
+            self._reset_pending = damage
+            messages.pack_row(row, self.layout, self.batch[self.batched])
+            self.batched += 1
+            if self.batched == len(self.batch):
+                self._flush(now)
+            if self.logged < len(self.log_cost):
+                i = self.logged
+                self.log_cost[i], self.log_source[i] = row[tr.COST], row[tr.SOURCE]
+                self.log_version[i] = row[tr.VERSION]
+                self.logged += 1
+        t5 = clock_ns()
+        tel.record(st["sensor_unpack"], (t1 - t0) * 1e-9)
+        tel.record(st["action_pack"], (t3 - t2) * 1e-9)
+        tel.record(st["send"], (t4 - t3) * 1e-9)
+        tel.record(st["transition_pack"], (t5 - t4) * 1e-9)
+        tel.record(st["total"], (t4 - t0) * 1e-9)
+
+    def _flush(self, now: float) -> None:
+        if self.batched and "cloud" in self.peers.links and self.peers.links["cloud"].ready:
+            self.peers.send("cloud", MsgType.TRANSITIONS,
+                            messages.encode_transitions(self.batch[: self.batched]), now)
+            self.transitions_sent += self.batched
+        self.batched = 0
+
+    # -- between steps ----------------------------------------------------------------------
+    def _on_chunk(self, link, payload) -> None:
+        try:
+            done = self.reassembler.add(payload)
+        except ProtocolError as exc:
+            link.rx.reject(exc.reason)
+            return
+        if done is None:
+            return
+        version, blob = done
+        try:
+            self.node.offer_weights(blob, version)
+        except WeightBlobError as exc:
+            key = str(exc).split(":")[0][:40]
+            self.rejected_blobs[key] = self.rejected_blobs.get(key, 0) + 1
+
+    def run(self, clock: Callable[[], float], stop: Callable[[], bool], on_status=None) -> None:
+        peers = self.peers
+        clock_ns = time.perf_counter_ns
+        has_cloud = "cloud" in peers.links
+        last_beat = last_status = -math.inf
+        with realtime_loop(self.cfg.edge.gc_freeze):
+            while not stop() and not peers.links["plant"].said_bye:
+                now = clock()
+                peers.say_hello(now)
+                for link, header, payload in peers.poll(now):
+                    t = header.msg_type
+                    if t == MsgType.SENSOR and link.role == "plant":
+                        self._on_sensor(link, payload, clock(), clock_ns)
+                    elif t == MsgType.WEIGHTS_CHUNK and link.role == "cloud":
+                        self._on_chunk(link, payload)
+                    elif t not in (MsgType.HEARTBEAT, MsgType.STATS):
+                        link.rx.reject("unexpected")
+                if has_cloud:
+                    self._watch_cloud(now)
+                    if now - last_beat >= self.heartbeat_s and peers.links["cloud"].ready:
+                        last_beat = now
+                        peers.send("cloud", MsgType.HEARTBEAT, messages.encode_cold(
+                            {"weights_version": self.node.version}), now)
+                if on_status is not None and now - last_status >= 1.0:
+                    last_status = now
+                    on_status(self.status())
+                peers.endpoint.wait(0.01)
+            self._flush(clock())
+        peers.bye(clock())
+
+    def _watch_cloud(self, now: float) -> None:
+        cloud = self.peers.links["cloud"]
+        silent = cloud.ready and now - cloud.last_heard > self.cloud_timeout_s
+        if silent != self.cloud_silent:
+            self.cloud_silent = silent
+            self.node.force_classical(silent or self.classical_only)
+
+    def status(self) -> dict:
+        n = self.logged
+        recent = self.log_cost[max(0, n - 2000) : n]
+        cloud = self.peers.links.get("cloud")
+        return {"role": "edge", "steps": self.node.counters.steps, "mode": self.node.mode,
+                "plant_ready": self.peers.links["plant"].ready,
+                "cloud_ready": bool(cloud and cloud.ready),
+                "weight_version": self.node.version, "cloud_silent": self.cloud_silent,
+                "recent_cost": float(recent.mean()) if len(recent) else None,
+                "actor_steps": self.node.counters.actor, "classical_steps": self.node.counters.classical}
+
+    def report(self) -> dict:
+        tel = self.node.telemetry
+        return {**self.status(), "edge": self.node.report(),
+                "total_histogram": tel.histogram(tel.index["total"]),
+                "transitions_sent": self.transitions_sent,
+                "weights": {"superseded": self.reassembler.superseded,
+                            "chunk_rejects": dict(self.reassembler.rejected),
+                            "blob_rejects": self.rejected_blobs},
+                **self.peers.counters()}
+
+    def save_log(self, path) -> None:
+        n = self.logged
+        np.savez_compressed(path, cost=self.log_cost[:n], source=self.log_source[:n],
+                            version=self.log_version[:n])

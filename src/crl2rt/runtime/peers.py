@@ -1,0 +1,112 @@
+"""A role's network side: one UDP endpoint, a link per peer, the handshake, per-link counters.
+
+Used by the three role loops (plant_role, edge_role, cloud_role), which own the clock and pass
+``now``. Datagrams from addresses that are not a configured peer are dropped and counted;
+HELLO / HELLO_ACK / BYE are handled here; everything else is handed to the role.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Iterator
+
+from crl2rt.errors import HandshakeError, ProtocolError
+from crl2rt.protocol import handshake, messages
+from crl2rt.protocol.link import Receiver, Sender
+from crl2rt.protocol.udp import Address, UdpEndpoint
+from crl2rt.protocol.wire import Header, MsgType
+
+HELLO_EVERY_S = 0.1
+
+
+class Link:
+    """One peer: its address, our sender and receiver for it, handshake state."""
+
+    def __init__(self, role: str, address: Address, key: bytes | None) -> None:
+        self.role = role
+        self.address = address
+        self.tx = Sender(key)
+        self.rx = Receiver(key)
+        self.ready = False
+        self.last_heard = -math.inf
+        self.said_bye = False
+
+    def counters(self) -> dict:
+        return {"peer": self.role, "address": f"{self.address[0]}:{self.address[1]}",
+                "sent": self.tx.sent, **self.rx.counters()}
+
+
+class Peers:
+    def __init__(self, role: str, config_hash: str, bind: Address, peers: dict[str, Address],
+                 key: bytes | None = None, clock: Callable[[], float] | None = None) -> None:
+        self.role = role
+        self.config_hash = config_hash
+        self.endpoint = UdpEndpoint(bind)
+        self.links = {r: Link(r, (a[0], a[1]), key) for r, a in peers.items()}
+        self._by_address = {link.address: link for link in self.links.values()}
+        self.unknown = Counter()
+        self._hello = messages.encode_cold(handshake.hello(role, config_hash))
+        self._last_hello = -math.inf
+
+    def send(self, role: str, msg_type: int, payload: bytes, now: float) -> bool:
+        link = self.links[role]
+        return self.endpoint.send(link.tx.frame(msg_type, payload, now), link.address)
+
+    def say_hello(self, now: float, force: bool = False) -> None:
+        """HELLO to every peer not yet ready (rate-limited)."""
+        if not force and now - self._last_hello < HELLO_EVERY_S:
+            return
+        self._last_hello = now
+        for link in self.links.values():
+            if not link.ready:
+                self.send(link.role, MsgType.HELLO, self._hello, now)
+
+    def ready(self, *roles: str) -> bool:
+        return all(self.links[r].ready for r in roles)
+
+    def poll(self, now: float) -> Iterator[tuple[Link, Header, memoryview]]:
+        """Accepted datagrams waiting now (handshake and BYE handled here, not yielded)."""
+        while (got := self.endpoint.recv()) is not None:
+            data, address = got
+            link = self._by_address.get(address)
+            if link is None:
+                self.unknown["unknown_peer"] += 1
+                continue
+            accepted = link.rx.accept(data)
+            if accepted is None:
+                continue
+            header, payload = accepted
+            link.last_heard = now
+            if header.msg_type in (MsgType.HELLO, MsgType.HELLO_ACK):
+                self._on_hello(link, header, payload, now)
+            elif header.msg_type == MsgType.BYE:
+                link.said_bye = True
+            else:
+                yield link, header, payload
+
+    def _on_hello(self, link: Link, header: Header, payload, now: float) -> None:
+        try:
+            fields = messages.decode_cold(payload)
+        except ProtocolError as exc:
+            link.rx.reject(exc.reason)
+            return
+        if header.msg_type == MsgType.HELLO:  # always answer, so a mismatch fails on both sides
+            self.send(link.role, MsgType.HELLO_ACK, self._hello, now)
+        handshake.check(fields, link.role, self.config_hash)
+        link.ready = True
+
+    def bye(self, now: float, reason: str = "stop") -> None:
+        for link in self.links.values():
+            self.send(link.role, MsgType.BYE, messages.encode_cold({"reason": reason}), now)
+
+    def counters(self) -> dict:
+        return {"links": {r: link.counters() for r, link in self.links.items()},
+                "unknown_peer": self.unknown["unknown_peer"],
+                "oversize": self.endpoint.oversize, "send_errors": self.endpoint.send_errors}
+
+    def close(self) -> None:
+        self.endpoint.close()
+
+
+__all__ = ["HandshakeError", "Link", "Peers"]

@@ -1,0 +1,167 @@
+"""The plant role: the simulator behind the wire, in lockstep or real-time pacing.
+
+lockstep: one step per ACTION. SENSOR k goes out; when ACTION k arrives the plant integrates
+one dt and sends SENSOR k+1. A SENSOR is re-sent if no ACTION comes within ``resend_s``.
+realtime: a 2000 Hz wall clock. At each tick the plant integrates with the newest action
+(zero-order hold) and sends the next SENSOR; an ACTION for step k that has not arrived by the
+tick that ends step k is a missed deadline; a tick that starts late is an overrun. The edge
+silent for ``watchdog_s``: the held action decays to zero torque (the safe action).
+A damage event (|E| > 90°) is the edge's to detect: its ACTION then carries the reset flag and
+the plant restarts from rest for the next step (a new single life).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from crl2rt.config import Config
+from crl2rt.errors import PlantInputError, ProtocolError
+from crl2rt.plant.simulator import Plant
+from crl2rt.protocol import messages
+from crl2rt.protocol.wire import MsgType
+from crl2rt.runtime.peers import Peers
+
+
+@dataclass
+class PlantCounters:
+    steps: int = 0
+    resends: int = 0
+    bad_actions: int = 0
+    stale_actions: int = 0
+    missed_deadlines: int = 0
+    overruns: int = 0
+    watchdog_zero: int = 0
+    resets: int = 0
+
+
+class PlantRole:
+    def __init__(self, cfg: Config, peers: Peers, pacing: str = "lockstep", steps: int | None = None,
+                 resend_s: float = 0.05, watchdog_s: float = 0.25) -> None:
+        if pacing not in ("lockstep", "realtime"):
+            raise ValueError(f"pacing must be lockstep or realtime, got {pacing!r}")
+        self.cfg, self.peers, self.pacing, self.max_steps = cfg, peers, pacing, steps
+        self.plant = Plant(cfg)
+        self.resend_s, self.watchdog_s = resend_s, watchdog_s
+        self.counters = PlantCounters()
+        self.k = 0
+        self.action = np.zeros(4)
+        self._action_step = -1  # the step the held action was computed for
+        self._reset_next = False
+        self._t_start: float | None = None
+        self._t_end: float | None = None
+        self._last_sent = -math.inf
+
+    def _send_sensor(self, now: float) -> None:
+        phi = self.plant.phi
+        self.peers.send("edge", MsgType.SENSOR,
+                        messages.encode_sensor(self.k, self.k * self.cfg.sim.dt, phi), now)
+        self._last_sent = now
+
+    def _integrate(self) -> None:
+        if self._reset_next:  # the edge saw damage: a new life starts from rest
+            self._reset_next = False
+            self.plant.reset()
+            self.counters.resets += 1
+            self.k += 1
+            self.counters.steps += 1
+            return
+        try:
+            self.plant.step(self.action)
+        except PlantInputError:
+            self.counters.bad_actions += 1
+            self.action[:] = 0.0
+            self.plant.step(self.action)
+        self.k += 1
+        self.counters.steps += 1
+
+    def _take_actions(self, now: float) -> bool:
+        """Apply ACTIONs from the edge; True if the one for the current step arrived."""
+        got = False
+        for link, header, payload in self.peers.poll(now):
+            if header.msg_type != MsgType.ACTION:
+                continue
+            try:
+                step, _version, _mode, _source, flags, action = messages.decode_action(payload)
+            except ProtocolError as exc:
+                link.rx.reject(exc.reason)
+                continue
+            if step != self.k:  # a re-sent or late ACTION for a step already taken
+                self.counters.stale_actions += 1
+                continue
+            self.action[:] = action
+            self._reset_next = bool(flags & messages.ACTION_RESET)
+            self._action_step = step
+            got = True
+        return got
+
+    @property
+    def done(self) -> bool:
+        return self.max_steps is not None and self.k >= self.max_steps
+
+    def run(self, clock: Callable[[], float], stop: Callable[[], bool], on_status=None) -> None:
+        """Handshake with the edge, then pace until ``steps`` or ``stop()``."""
+        self._clock = clock
+        peers = self.peers
+        while not peers.ready("edge"):
+            if stop():
+                return
+            now = clock()
+            peers.say_hello(now)
+            for _ in peers.poll(now):
+                pass
+            peers.endpoint.wait(0.05)
+        self.plant.reset()
+        now = clock()
+        self._t_start = now
+        self._send_sensor(now)
+        last_status = now
+        period = self.cfg.sim.dt
+        next_tick = now + period
+        while not stop() and not self.done and not peers.links["edge"].said_bye:
+            now = clock()
+            if self.pacing == "lockstep":
+                if self._take_actions(now):
+                    self._integrate()
+                    self._send_sensor(clock())
+                    continue
+                if now - self._last_sent > self.resend_s:
+                    self.counters.resends += 1
+                    self._send_sensor(now)
+                peers.endpoint.wait(self.resend_s / 4)
+            else:
+                self._take_actions(now)
+                if now < next_tick:
+                    peers.endpoint.wait(next_tick - now)
+                    continue
+                if self._action_step != self.k:
+                    self.counters.missed_deadlines += 1
+                if now - peers.links["edge"].last_heard > self.watchdog_s:
+                    self.action[:] = 0.0
+                    self.counters.watchdog_zero += 1
+                self._integrate()
+                self._send_sensor(clock())
+                next_tick += period
+                if clock() > next_tick + period:  # more than a whole step late: resynchronise
+                    self.counters.overruns += 1
+                    next_tick = clock() + period
+            if on_status is not None and now - last_status >= 1.0:
+                last_status = now
+                on_status(self.report())
+        self._t_end = clock()
+        peers.bye(self._t_end)
+
+    def report(self) -> dict:
+        c = self.counters
+        wall = 0.0
+        if self._t_start is not None:
+            wall = (self._t_end if self._t_end is not None else self._clock()) - self._t_start
+        return {"role": "plant", "pacing": self.pacing, "steps": self.k, "wall_s": wall,
+                "control_hz": self.k / wall if wall > 0 else 0.0,
+                "resends": c.resends, "bad_actions": c.bad_actions,
+                "stale_actions": c.stale_actions, "missed_deadlines": c.missed_deadlines,
+                "overruns": c.overruns, "watchdog_zero": c.watchdog_zero, "resets": c.resets,
+                **self.peers.counters()}
