@@ -37,15 +37,20 @@ def plot_baselines(results, path: str | Path) -> Path:
     return path
 
 
-def plot_demo(run_dir: str | Path) -> Path:
-    """cost.png (per-step cost over time, rolling mean, by controller) and latency.png."""
-    run_dir = Path(run_dir)
-    log = np.load(run_dir / "edge_steps.npz")
-    cost, source, version = log["cost"], log["source"], log["version"]
+def plot_cost_over_time(cost, source, version, path: str | Path, title: str = "",
+                        baseline=None) -> Path:
+    """Rolling mean of the per-step cost, separately for classical and actor steps.
+
+    ``baseline``: per-step costs of the classical controller alone on the same seed, drawn grey.
+    """
     fig = Figure(figsize=(9, 4.5))
     ax = fig.subplots()
     window = max(1, min(2000, len(cost) // 20))
     k = np.arange(len(cost))
+    if baseline is not None and len(baseline) >= window:
+        ax.plot(np.arange(window - 1, len(baseline)),
+                np.convolve(baseline, np.ones(window) / window, "valid"), color="0.5",
+                label=f"classical alone (rolling mean of {window})")
     for i, (name, color) in enumerate((("classical", "tab:blue"), ("actor", "tab:orange"))):
         sel = source == i
         if sel.sum() >= window:
@@ -56,10 +61,18 @@ def plot_demo(run_dir: str | Path) -> Path:
         ax.axvline(x, color="0.85", lw=0.5, zorder=0)
     ax.set_xlabel("control step")
     ax.set_ylabel("tracking cost (Eq. 17)")
-    ax.set_title("Cost over time; grey lines: weight installs")
+    ax.set_title(title or "Cost over time; grey lines: weight installs")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(run_dir / "cost.png", dpi=110)
+    fig.savefig(path, dpi=110)
+    return Path(path)
+
+
+def plot_demo(run_dir: str | Path) -> Path:
+    """cost.png (per-step cost over time, rolling mean, by controller) and latency.png."""
+    run_dir = Path(run_dir)
+    log = np.load(run_dir / "edge_steps.npz")
+    plot_cost_over_time(log["cost"], log["source"], log["version"], run_dir / "cost.png")
 
     edge = json.loads((run_dir / "edge.json").read_text())
     hist = edge["total_histogram"]

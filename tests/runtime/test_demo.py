@@ -28,3 +28,32 @@ def test_three_processes_run_lockstep_and_the_counters_reconcile(tmp_path):
     assert saved["steps"] == 3000 and (tmp_path / "demo" / "edge_steps.npz").exists()
     for key in ("steps", "control_hz", "weights_installed", "cost_last_quarter"):
         assert key in report
+
+
+@pytest.mark.slow
+def test_realtime_pacing_runs_on_the_wall_clock(tmp_path):
+    report = run_demo(2000, tmp_path / "rt", pacing="realtime")
+    assert report["steps"] == 2000 and report["pacing"] == "realtime"
+    # 2000 steps at 2000 Hz take about a second of wall time, whatever the machine's speed
+    assert 0.5 < 2000 / report["control_hz"] < 30
+    assert report["missed_deadlines"] <= report["steps"]  # counted, not asserted: timing is noisy
+    for name, c in report["links"].items():
+        assert c["sent"] == c["received"] + c["rejected"] + c["lost"], name
+
+
+def test_a_role_with_another_config_is_refused_on_both_sides(tmp_path):
+    import subprocess
+    import sys
+
+    from crl2rt.runtime.demo import free_ports
+
+    p_edge, p_plant = free_ports(2)
+    common = [sys.executable, "-m", "crl2rt.cli.roles"]
+    edge = subprocess.Popen([*common, "edge", "--bind", f"127.0.0.1:{p_edge}", "--plant",
+                             f"127.0.0.1:{p_plant}", "--no-cloud"], stderr=subprocess.PIPE, text=True)
+    plant = subprocess.run([*common, "plant", "--bind", f"127.0.0.1:{p_plant}", "--edge",
+                            f"127.0.0.1:{p_edge}", "--steps", "100", "--set", "seed=7"],
+                           capture_output=True, text=True, timeout=120)
+    edge_err = edge.communicate(timeout=60)[1]
+    assert plant.returncode == 2 and "config" in plant.stderr
+    assert edge.returncode == 2 and "config" in edge_err

@@ -89,6 +89,28 @@ def cmd_bench_trainer(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_wire(args: argparse.Namespace) -> int:
+    from crl2rt.bench import wire
+
+    report = wire.run(args.steps, args.seconds, args.condition)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    t = report["targets"]
+    print(f"Loopback, three processes, {report['condition']}, trainer running")
+    print(f"lockstep: {report['lockstep_steps']} steps at {report['lockstep_steps_per_s']:,.0f} steps/s "
+          f"(target >= {t['lockstep_steps_per_s']:,.0f}); in process without sockets "
+          f"{report['in_process_steps_per_s']:,.0f} steps/s: ratio {report['lockstep_vs_in_process']:.2f}")
+    for hop, lat in report["lockstep_hops_us"].items():
+        print(f"  one-way {hop:<14} median {lat['median_us']:7.1f} µs  p99 {lat['p99_us']:8.1f} µs  "
+              f"max {lat['max_us']:9.1f} µs")
+    print(f"realtime: {report['realtime_steps']} steps in {report['realtime_seconds']:g} s at "
+          f"{report['realtime_control_hz']:,.0f} Hz; missed deadlines "
+          f"{report['realtime_missed_deadlines']} ({100 * report['realtime_missed_fraction']:.3f} %, "
+          f"target <= {100 * t['realtime_missed_fraction']:g} %), overruns {report['realtime_overruns']}")
+    return 0
+
+
 def add_parser(sub) -> None:
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="WHAT")
@@ -118,3 +140,10 @@ def add_parser(sub) -> None:
                     help="auto: CPU, and CUDA when present (default)")
     bt.add_argument("--json", action="store_true", help="print the report as JSON")
     bt.set_defaults(func=cmd_bench_trainer)
+    bw = bench_sub.add_parser("wire", help="three processes on loopback: lockstep rate, deadlines")
+    bw.add_argument("--steps", type=positive(int), default=20_000, help="lockstep steps (default 20000)")
+    bw.add_argument("--seconds", type=positive(float), default=60.0,
+                    help="realtime pacing duration (default 60)")
+    bw.add_argument("--condition", choices=CONDITIONS, default="load1-60hz")
+    bw.add_argument("--json", action="store_true", help="print the report as JSON")
+    bw.set_defaults(func=cmd_bench_wire)

@@ -41,7 +41,18 @@ def cmd_run(args: argparse.Namespace) -> int:
                          learner=learner, progress=progress)
     summary = log.summary()
     if args.out:
+        from crl2rt.plots import plot_cost_over_time
+
         out = log.save(args.out)
+        baseline = None
+        if args.baseline:
+            import numpy as np
+
+            baseline = np.load(Path(args.baseline) / "steps.npz")["cost"]
+        plot_cost_over_time(log.costs, log.sources, log.versions, Path(out) / "cost.png",
+                            f"{args.condition} {args.controller}"
+                            f"{' alone' if args.classical_only else ' in CRL2RT'}, seed {cfg.seed}",
+                            baseline)
         if learner is not None:
             from crl2rt.cloud import checkpoint
 
@@ -85,7 +96,9 @@ def add_parser(sub) -> None:
                    help="override a config value, e.g. --set learner.actor_lr=0.001")
     p.add_argument("--resume", metavar="CKPT", default=None, help="resume the learner from a checkpoint")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="write steps.npz, summary.json and learner.pt here")
+                   help="write steps.npz, summary.json, cost.png and learner.pt here")
+    p.add_argument("--baseline", metavar="DIR", default=None,
+                   help="a classical-only run's --out directory, drawn in cost.png for comparison")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)

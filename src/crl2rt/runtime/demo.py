@@ -164,6 +164,7 @@ def build_report(run_dir: Path) -> dict[str, Any]:
         "steps": reports["plant"]["steps"], "pacing": reports["plant"]["pacing"],
         "control_hz": reports["plant"]["control_hz"],
         "missed_deadlines": reports["plant"]["missed_deadlines"],
+        "overruns": reports["plant"]["overruns"],
         "weights_installed": edge["counters"]["installs"],
         "final_weight_version": edge["weight_version"],
         "cost_last_quarter": float(q.mean()) if n else None,

@@ -1,8 +1,10 @@
 """A role's network side: one UDP endpoint, a link per peer, the handshake, per-link counters.
 
 Used by the three role loops (plant_role, edge_role, cloud_role), which own the clock and pass
-``now``. Datagrams from addresses that are not a configured peer are dropped and counted;
-HELLO / HELLO_ACK / BYE are handled here; everything else is handed to the role.
+``now``. Each link keeps a histogram of one-way latency (receive ``now`` minus the header's
+send time: meaningful when both ends share a monotonic clock, i.e. on one host). Datagrams
+from addresses that are not a configured peer are dropped and counted; HELLO / HELLO_ACK / BYE
+are handled here; everything else is handed to the role.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import math
 from collections import Counter
 from collections.abc import Callable, Iterator
 
+from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import HandshakeError, ProtocolError
 from crl2rt.protocol import handshake, messages
 from crl2rt.protocol.link import Receiver, Sender
@@ -31,10 +34,13 @@ class Link:
         self.ready = False
         self.last_heard = -math.inf
         self.said_bye = False
+        self.latency = StageTelemetry(("one_way",))  # receive time - send time (same-host clocks)
 
     def counters(self) -> dict:
+        lat = self.latency.summary()["one_way"]
         return {"peer": self.role, "address": f"{self.address[0]}:{self.address[1]}",
-                "sent": self.tx.sent, **self.rx.counters()}
+                "sent": self.tx.sent, **self.rx.counters(),
+                "one_way_us": {k: lat[k] for k in ("median_us", "p99_us", "p999_us", "max_us")}}
 
 
 class Peers:
@@ -78,6 +84,8 @@ class Peers:
                 continue
             header, payload = accepted
             link.last_heard = now
+            if now >= header.send_time:
+                link.latency.record(0, now - header.send_time)
             if header.msg_type in (MsgType.HELLO, MsgType.HELLO_ACK):
                 self._on_hello(link, header, payload, now)
             elif header.msg_type == MsgType.BYE:

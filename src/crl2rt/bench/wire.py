@@ -1,0 +1,65 @@
+"""``crl2rt bench wire``: the three processes over loopback, lockstep rate and real-time deadlines.
+
+1. lockstep: ``steps`` steps through plant -> edge -> plant over UDP with the cloud training;
+   closed-loop steps/s, and one-way latency per hop from the links' histograms. Baseline in
+   the same run: the same closed loop in one process without sockets (the in-process runner,
+   classical-only, so it measures the loop, not the trainer), as a ratio.
+2. realtime: ``seconds`` of 2000 Hz wall-clock pacing with the trainer running; the fraction
+   of steps whose ACTION missed its deadline, and overruns.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from crl2rt.config import load_config
+from crl2rt.runtime import runner
+from crl2rt.runtime.demo import run_demo
+
+TARGETS = {"lockstep_steps_per_s": 4000.0, "realtime_missed_fraction": 0.001}
+
+
+def _hops(report: dict, run_dir: Path) -> dict[str, Any]:
+    hops = {}
+    for role in ("plant", "edge", "cloud"):
+        r = json.loads((run_dir / f"{role}.json").read_text())
+        for peer, link in r["links"].items():
+            hops[f"{peer}->{role}"] = link["one_way_us"]
+    return hops
+
+
+def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz",
+        progress=None) -> dict[str, Any]:
+    cfg = load_config(condition=condition)
+    n = min(steps, 20_000)
+    t0 = time.perf_counter()
+    runner.run(cfg, "pid", n, classical_only=True)
+    in_process = n / (time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory() as tmp:
+        lock_dir = Path(tmp) / "lockstep"
+        lock = run_demo(steps, lock_dir, condition, progress=progress)
+        lock_hops = _hops(lock, lock_dir)
+        rt_steps = int(round(seconds / cfg.sim.dt))
+        rt_dir = Path(tmp) / "realtime"
+        rt = run_demo(rt_steps, rt_dir, condition, pacing="realtime", progress=progress)
+        rt_hops = _hops(rt, rt_dir)
+    return {
+        "condition": condition,
+        "lockstep_steps": lock["steps"], "lockstep_steps_per_s": lock["control_hz"],
+        "in_process_steps_per_s": in_process,
+        "lockstep_vs_in_process": lock["control_hz"] / in_process,
+        "lockstep_hops_us": lock_hops, "lockstep_updates": lock["updates"],
+        "lockstep_edge_total_us": lock["latency_us"]["total"],
+        "realtime_seconds": seconds, "realtime_steps": rt["steps"],
+        "realtime_control_hz": rt["control_hz"],
+        "realtime_missed_deadlines": rt["missed_deadlines"],
+        "realtime_missed_fraction": rt["missed_deadlines"] / max(1, rt["steps"]),
+        "realtime_overruns": rt["overruns"],
+        "realtime_hops_us": rt_hops, "realtime_updates": rt["updates"],
+        "realtime_weights_installed": rt["weights_installed"],
+        "targets": TARGETS,
+    }
