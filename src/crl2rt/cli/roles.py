@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import signal
 import sys
 import time
@@ -104,12 +105,14 @@ def plant_main(argv: list[str] | None = None) -> int:
     p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: one step per ACTION; realtime: 2000 Hz wall clock")
     p.add_argument("--steps", type=positive(int), default=None, help="stop after this many steps")
+    p.add_argument("--spin-us", type=float, default=0.0,
+                   help="realtime: busy-wait this many µs before each tick instead of sleeping")
     args = p.parse_args(argv)
 
     def make(cfg, net):
         from crl2rt.runtime.plant_role import PlantRole
 
-        return PlantRole(cfg, net, args.pacing, args.steps)
+        return PlantRole(cfg, net, args.pacing, args.steps, spin_s=args.spin_us * 1e-6)
     return _run("plant", args, make)
 
 
@@ -120,6 +123,8 @@ def edge_main(argv: list[str] | None = None) -> int:
     p.add_argument("--classical-only", action="store_true", help="never run the actor")
     p.add_argument("--no-cloud", action="store_true", help="run without a cloud (classical only)")
     p.add_argument("--log", type=Path, default=None, help="write per-step cost/source/version (.npz)")
+    p.add_argument("--spin", action="store_true",
+                   help="busy-poll the socket instead of sleeping: lowest latency, one core fully used")
     args = p.parse_args(argv)
     if args.no_cloud:
         args.cloud = None
@@ -129,7 +134,7 @@ def edge_main(argv: list[str] | None = None) -> int:
         def __init__(self, cfg, net):
             from crl2rt.runtime.edge_role import EdgeRole
 
-            self.role = EdgeRole(cfg, net, args.controller, args.classical_only)
+            self.role = EdgeRole(cfg, net, args.controller, args.classical_only, spin=args.spin)
             self.run, self.report = self.role.run, self.role.report
 
         def finish(self):
@@ -147,7 +152,13 @@ def cloud_main(argv: list[str] | None = None) -> int:
                    help="weight chunk payload bytes (default 1024, under a 1500-byte MTU)")
     p.add_argument("--checkpoint", type=Path, default=None, help="save the learner here at exit")
     p.add_argument("--resume", type=Path, default=None, help="resume the learner from a checkpoint")
+    p.add_argument("--sched", choices=("idle", "normal"), default="idle",
+                   help="idle (default): the trainer runs only when the CPU has nothing else to do "
+                   "(Linux SCHED_IDLE), so on a shared host the control loop's deadlines come "
+                   "first; normal on a dedicated cloud host")
     args = p.parse_args(argv)
+    if args.sched == "idle" and hasattr(os, "SCHED_IDLE"):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     if args.chunk_size > 1380:
         p.error(f"--chunk-size {args.chunk_size} does not fit one datagram; at most 1380")
 

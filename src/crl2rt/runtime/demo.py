@@ -93,7 +93,8 @@ def _wait_for(roles: list[Role], sel, until, timeout: float, what: str) -> None:
 
 
 def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controller: str = "pid",
-             pacing: str = "lockstep", sets: list[str] | None = None, progress=None) -> dict[str, Any]:
+             pacing: str = "lockstep", sets: list[str] | None = None, progress=None,
+             edge_args: tuple[str, ...] = (), plant_args: tuple[str, ...] = ()) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     p_plant, p_edge, p_cloud = free_ports(3)
     addr = {"plant": f"127.0.0.1:{p_plant}", "edge": f"127.0.0.1:{p_edge}",
@@ -116,10 +117,11 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
         cloud = start("cloud", ["--edge", addr["edge"], "--checkpoint", str(run_dir / "learner.pt")])
         _wait_for(roles, sel, lambda: bool(cloud.status), 120, "waiting for the cloud to start")
         edge = start("edge", ["--plant", addr["plant"], "--cloud", addr["cloud"], "--controller",
-                              controller, "--log", str(run_dir / "edge_steps.npz")])
+                              controller, "--log", str(run_dir / "edge_steps.npz"), *edge_args])
         _wait_for(roles, sel, lambda: edge.status.get("cloud_ready", False), 60,
                   "waiting for the edge-cloud handshake")
-        plant = start("plant", ["--edge", addr["edge"], "--steps", str(steps), "--pacing", pacing])
+        plant = start("plant", ["--edge", addr["edge"], "--steps", str(steps), "--pacing", pacing,
+                                *plant_args])
         while plant.proc.poll() is None:
             for r in roles:  # exit 0 is a clean stop on the plant's BYE; anything else a death
                 if r is not plant and r.proc.poll() not in (None, 0):

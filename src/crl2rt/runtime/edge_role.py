@@ -32,8 +32,9 @@ MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
 class EdgeRole:
     def __init__(self, cfg: Config, peers: Peers, controller: str | None = None,
                  classical_only: bool = False, log_steps: int = 2_000_000,
-                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 2.0) -> None:
+                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 2.0, spin: bool = False) -> None:
         self.cfg, self.peers = cfg, peers
+        self.spin = spin  # busy-poll the socket: lowest latency, one core fully used
         self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only,
                              timer=time.perf_counter_ns)
         self.classical_only = classical_only
@@ -148,7 +149,8 @@ class EdgeRole:
                 if on_status is not None and now - last_status >= 1.0:
                     last_status = now
                     on_status(self.status())
-                peers.endpoint.wait(0.01)
+                if not self.spin:
+                    peers.endpoint.wait(0.01)
             self._flush(clock())
         peers.bye(clock())
 

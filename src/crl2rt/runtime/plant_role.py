@@ -40,12 +40,13 @@ class PlantCounters:
 
 class PlantRole:
     def __init__(self, cfg: Config, peers: Peers, pacing: str = "lockstep", steps: int | None = None,
-                 resend_s: float = 0.05, watchdog_s: float = 0.25) -> None:
+                 resend_s: float = 0.05, watchdog_s: float = 0.25, spin_s: float = 0.0) -> None:
         if pacing not in ("lockstep", "realtime"):
             raise ValueError(f"pacing must be lockstep or realtime, got {pacing!r}")
         self.cfg, self.peers, self.pacing, self.max_steps = cfg, peers, pacing, steps
         self.plant = Plant(cfg)
         self.resend_s, self.watchdog_s = resend_s, watchdog_s
+        self.spin_s = spin_s  # realtime: spin (not sleep) this long before each tick
         self.counters = PlantCounters()
         self.k = 0
         self.action = np.zeros(4)
@@ -135,7 +136,8 @@ class PlantRole:
             else:
                 self._take_actions(now)
                 if now < next_tick:
-                    peers.endpoint.wait(next_tick - now)
+                    if next_tick - now > self.spin_s:  # sleep, but wake early and spin the rest
+                        peers.endpoint.wait(next_tick - now - self.spin_s)
                     continue
                 if self._action_step != self.k:
                     self.counters.missed_deadlines += 1
