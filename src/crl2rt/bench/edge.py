@@ -1,6 +1,7 @@
 """``crl2rt bench edge``: the edge node's per-stage latency against the fast plant, in process.
 
-Runs the node (paper schedule, weights installed, collector frozen) for ``steps`` control
+Runs the node (paper schedule, weights installed, error shield off so that every actor slot
+runs the actor, collector frozen) for ``steps`` control
 steps on the fast plant and reports the per-stage table; the total is the node's step from
 sensor reading to action. The baseline, measured in the same run: the same actor weights
 evaluated by eager PyTorch (tensor from the NumPy state, forward under ``no_grad``, back to
@@ -94,7 +95,9 @@ def _torch_available() -> bool:
 
 def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "pid",
         infer_calls: int = 20_000, progress=None) -> dict[str, Any]:
-    cfg = load_config(condition=condition).replace(**{"edge.controller": controller})
+    # shield off: every actor slot runs the actor (a random actor would be shielded often)
+    cfg = load_config(condition=condition).replace(**{"edge.controller": controller,
+                                                      "edge.shield_deg": 0.0})
     blob = encode_blob(*xavier_weights(cfg.network.actor_shape(cfg.task.state_dim), cfg.seed))
 
     def make(actor=None) -> EdgeNode:
@@ -134,6 +137,8 @@ def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "p
             "torch_infer_p99_us": float(np.percentile(torch_us, 99)),
             "numpy_vs_torch": float(np.median(torch_us) / np.median(numpy_us)),
             "torch_edge_total_median_us": torch_node["total"]["median_us"],
+            "torch_edge_actor_median_us": torch_node["actor"]["median_us"],
+            "numpy_edge_actor_median_us": stages["actor"]["median_us"],
             "torch_edge_total_p999_us": torch_node["total"]["p999_us"],
         })
     return report

@@ -67,8 +67,9 @@ def cmd_bench_edge(args: argparse.Namespace) -> int:
     else:
         print(f"actor inference median: NumPy {report['numpy_infer_us']:.2f} µs, eager torch "
               f"{report['torch_infer_us']:.2f} µs: NumPy {report['numpy_vs_torch']:.1f}x faster "
-              f"(target >= {t['numpy_vs_torch']:g}); whole step with the torch actor "
-              f"{report['torch_edge_total_median_us']:.1f} µs median")
+              f"(target >= {t['numpy_vs_torch']:g}); the actor stage inside the edge step: "
+              f"NumPy {report['numpy_edge_actor_median_us']:.1f} µs, torch "
+              f"{report['torch_edge_actor_median_us']:.1f} µs median")
     return 0
 
 
