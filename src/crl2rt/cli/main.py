@@ -80,6 +80,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     by = report["cost_by_source"]
     print(f"cost: last quarter {report['cost_last_quarter']:.5f}; classical steps "
           f"{by['classical']:.5f}, actor steps " + (f"{by['actor']:.5f}" if by["actor"] else "none"))
+    print(f"learner: {report['updates']} updates, {report['updates_per_step']:.3f} per control step "
+          f"(the trainer gets the CPU the loop leaves; `crl2rt run` trains at 1.0 per step and "
+          f"shows the learning curve: docs/learning.md)")
     print(f"{'edge stage':<16} {'count':>7} {'median µs':>10} {'p99 µs':>8} {'p99.9 µs':>9} {'max µs':>8}")
     for name, st in report["latency_us"].items():
         if st["count"]:

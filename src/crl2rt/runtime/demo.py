@@ -174,6 +174,7 @@ def build_report(run_dir: Path) -> dict[str, Any]:
                            for i, name in enumerate(("classical", "actor", "fallback"))},
         "damage_events": edge["counters"]["damage"],
         "updates": reports["cloud"]["updates"], "dropped_updates": reports["cloud"]["dropped_updates"],
+        "updates_per_step": reports["cloud"]["updates"] / max(1, reports["plant"]["steps"]),
         "latency_us": edge["latency"], "links": links,
         "versions_seen": sorted({int(v) for v in np.unique(version)}) if n else [],
     }
