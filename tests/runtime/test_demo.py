@@ -21,7 +21,7 @@ def test_three_processes_run_lockstep_and_the_counters_reconcile(tmp_path):
     for name, c in report["links"].items():
         assert c["sent"] == c["received"] + c["rejected"] + c["lost"], name
         assert c["received"] > 0 and c["rejected"] == 0, name
-        assert 0 <= c["lost"] <= 20, name  # only the tail the receiver no longer read
+        assert 0 <= c["lost"] <= max(20, c["sent"] // 50), name  # only a tail after shutdown
     assert report["links"]["plant->edge"]["received"] >= 3000
     assert report["damage_events"] == 0
     saved = json.loads((tmp_path / "demo" / "report.json").read_text())

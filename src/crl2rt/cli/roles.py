@@ -86,6 +86,8 @@ def _run(role: str, args: argparse.Namespace, make) -> int:
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):  # stopping now: a late signal must not kill
             signal.signal(sig, signal.SIG_IGN)        # the report, the log or the checkpoint
+        time.sleep(0.05)  # let the peers' last datagrams land, then count them
+        net.drain()
         report = worker.report()
         net.close()
         if args.report:

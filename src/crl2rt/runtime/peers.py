@@ -34,12 +34,13 @@ class Link:
         self.ready = False
         self.last_heard = -math.inf
         self.said_bye = False
+        self.drained = 0  # counted at shutdown without being acted on
         self.latency = StageTelemetry(("one_way",))  # receive time - send time (same-host clocks)
 
     def counters(self) -> dict:
         lat = self.latency.summary()["one_way"]
         return {"peer": self.role, "address": f"{self.address[0]}:{self.address[1]}",
-                "sent": self.tx.sent, **self.rx.counters(),
+                "sent": self.tx.sent, **self.rx.counters(), "drained": self.drained,
                 "one_way_us": {k: lat[k] for k in ("median_us", "p99_us", "p999_us", "max_us")}}
 
 
@@ -112,6 +113,21 @@ class Peers:
         return {"links": {r: link.counters() for r, link in self.links.items()},
                 "unknown_peer": self.unknown["unknown_peer"],
                 "oversize": self.endpoint.oversize, "send_errors": self.endpoint.send_errors}
+
+    def drain(self) -> int:
+        """At shutdown: read what is still queued so it is counted (received or rejected), not
+        lost; nothing is acted on. Returns the number of datagrams drained."""
+        n = 0
+        while (got := self.endpoint.recv()) is not None:
+            data, address = got
+            link = self._by_address.get(address)
+            if link is None:
+                self.unknown["unknown_peer"] += 1
+            else:
+                link.rx.accept(data)
+                link.drained += 1
+            n += 1
+        return n
 
     def close(self) -> None:
         self.endpoint.close()
