@@ -57,3 +57,19 @@ def test_a_role_with_another_config_is_refused_on_both_sides(tmp_path):
     edge_err = edge.communicate(timeout=60)[1]
     assert plant.returncode == 2 and "config" in plant.stderr
     assert edge.returncode == 2 and "config" in edge_err
+
+
+@pytest.mark.slow
+def test_faults_on_every_link_are_rejected_counted_and_survived(tmp_path):
+    faults = "loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01"
+    report = run_demo(3000, tmp_path / "faulty", faults=faults)
+    assert report["steps"] == 3000 and report["damage_events"] == 0
+    framing = ("crc", "length", "version", "magic", "type", "truncated", "oversize")
+    for name, c in report["links"].items():
+        inj, rej = c["injected"], c["rejected_by_reason"]
+        assert sum(rej.get(r, 0) for r in framing) == inj.get("corrupted", 0), name  # none got in
+        assert rej.get("duplicate", 0) <= inj.get("duplicated", 0), name
+        # every datagram accounted for: sent + duplicates = received + rejected + lost
+        assert c["sent"] + c["duplicated"] == c["received"] + c["rejected"] + c["lost"], name
+        assert c["lost"] >= inj.get("dropped", 0), name
+        assert c["lost"] - inj.get("dropped", 0) <= max(20, c["sent"] // 50), name  # the tail

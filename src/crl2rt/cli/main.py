@@ -66,7 +66,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 f"cost {cost:.4f} | updates {cloud.get('updates', 0)}" if cost is not None else
                 "starting", refresh=True)
         report = run_demo(args.steps, run_dir, args.condition, args.controller, args.pacing,
-                          args.set, progress)
+                          args.set, progress, faults=args.faults)
     plot_demo(run_dir)
     report["run_dir"] = str(run_dir)
     if args.json:
@@ -135,6 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plant pacing (default lockstep)")
     demo.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                       help="override a config value on every role")
+    demo.add_argument("--faults", default=None, metavar="SPEC",
+                      help="fault injection on every link, e.g. loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01")
     demo.add_argument("--run-dir", type=Path, default=None, help="default runs/demo-<time>")
     demo.add_argument("--json", action="store_true", help="print the report as JSON")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -48,6 +48,11 @@ def _parser(role: str, peers: list[str], default_port: int) -> argparse.Argument
                        help=f"the {peer} role's HOST:PORT (default 127.0.0.1:{port})")
     p.add_argument("--key-file", type=Path, default=None,
                    help="shared secret: datagrams carry an HMAC-SHA256 tag (same file everywhere)")
+    p.add_argument("--faults", default=None, metavar="SPEC",
+                   help="inject faults on received datagrams, e.g. loss=0.1,dup=0.05,reorder=0.05,"
+                   "corrupt=0.01 (names: loss dup reorder corrupt truncate oversize delay_ms "
+                   "jitter_ms reorder_ms)")
+    p.add_argument("--fault-seed", type=int, default=0, help="seed of the fault injection")
     p.add_argument("--report", type=Path, default=None, help="write the final JSON report here")
     p.add_argument("--status", action="store_true", help="JSON status lines on stdout, 1/s")
     p.add_argument("--log-level", default="WARNING", help="logging level (default WARNING)")
@@ -67,7 +72,10 @@ def _run(role: str, args: argparse.Namespace, make) -> int:
         key = args.key_file.read_bytes().strip() if args.key_file else None
         peers = {name: getattr(args, name) for name in ("plant", "edge", "cloud")
                  if hasattr(args, name) and getattr(args, name) is not None}
-        net = Peers(role, cfg.hash(), args.bind, peers, key)
+        from crl2rt.protocol.faults import FaultSpec
+
+        faults = FaultSpec.parse(args.faults) if args.faults else None
+        net = Peers(role, cfg.hash(), args.bind, peers, key, faults, args.fault_seed)
         worker = make(cfg, net)
     except (Crl2rtError, OSError) as exc:
         print(f"crl2rt-{role}: error: {exc}", file=sys.stderr)
@@ -107,6 +115,8 @@ def plant_main(argv: list[str] | None = None) -> int:
     p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: one step per ACTION; realtime: 2000 Hz wall clock")
     p.add_argument("--steps", type=positive(int), default=None, help="stop after this many steps")
+    p.add_argument("--resend-ms", type=positive(float), default=2.0,
+                   help="lockstep: re-send the SENSOR after this long without an ACTION (default 2)")
     p.add_argument("--spin-us", type=float, default=0.0,
                    help="realtime: busy-wait this many µs before each tick instead of sleeping")
     args = p.parse_args(argv)
@@ -114,7 +124,8 @@ def plant_main(argv: list[str] | None = None) -> int:
     def make(cfg, net):
         from crl2rt.runtime.plant_role import PlantRole
 
-        return PlantRole(cfg, net, args.pacing, args.steps, spin_s=args.spin_us * 1e-6)
+        return PlantRole(cfg, net, args.pacing, args.steps, resend_s=args.resend_ms * 1e-3,
+                         spin_s=args.spin_us * 1e-6)
     return _run("plant", args, make)
 
 
@@ -154,11 +165,15 @@ def cloud_main(argv: list[str] | None = None) -> int:
                    help="weight chunk payload bytes (default 1024, under a 1500-byte MTU)")
     p.add_argument("--checkpoint", type=Path, default=None, help="save the learner here at exit")
     p.add_argument("--resume", type=Path, default=None, help="resume the learner from a checkpoint")
-    p.add_argument("--sched", choices=("idle", "normal"), default="idle",
-                   help="idle (default): the trainer runs only when the CPU has nothing else to do "
-                   "(Linux SCHED_IDLE), so on a shared host the control loop's deadlines come "
-                   "first; normal on a dedicated cloud host")
+    p.add_argument("--nice", type=int, default=10,
+                   help="niceness added to the trainer (default 10: on a shared host the control "
+                   "loop comes first; 0 on a dedicated cloud host)")
+    p.add_argument("--sched", choices=("idle", "normal"), default="normal",
+                   help="idle: run only when the CPU has nothing else to do (Linux SCHED_IDLE; "
+                   "starves on a busy host); default normal")
     args = p.parse_args(argv)
+    if args.nice and hasattr(os, "nice"):
+        os.nice(args.nice)
     if args.sched == "idle" and hasattr(os, "SCHED_IDLE"):
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     if args.chunk_size > 1380:

@@ -101,7 +101,7 @@ class CloudRole:
                 last_status = now
                 on_status(self.status())
             if self.due < 1.0:
-                peers.endpoint.wait(0.01)
+                peers.wait(0.01, clock())
         peers.bye(clock())
 
     def status(self) -> dict:

@@ -94,12 +94,15 @@ def _wait_for(roles: list[Role], sel, until, timeout: float, what: str) -> None:
 
 def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controller: str = "pid",
              pacing: str = "lockstep", sets: list[str] | None = None, progress=None,
-             edge_args: tuple[str, ...] = (), plant_args: tuple[str, ...] = ()) -> dict[str, Any]:
+             edge_args: tuple[str, ...] = (), plant_args: tuple[str, ...] = (),
+             faults: str | None = None) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     p_plant, p_edge, p_cloud = free_ports(3)
     addr = {"plant": f"127.0.0.1:{p_plant}", "edge": f"127.0.0.1:{p_edge}",
             "cloud": f"127.0.0.1:{p_cloud}"}
     common = ["--condition", condition, "--status"]
+    if faults:
+        common += ["--faults", faults]
     for s in sets or []:
         common += ["--set", s]
     sel = selectors.DefaultSelector()
@@ -154,8 +157,12 @@ def build_report(run_dir: Path) -> dict[str, Any]:
         sent = reports[src]["links"][dst]["sent"]
         recv = reports[dst]["links"][src]
         lost = sent - recv["received"] - recv["rejected"]
+        injected = recv.get("injected", {})
+        lost += injected.get("duplicated", 0)  # a duplicate is one more datagram to account for
         links[f"{src}->{dst}"] = {"sent": sent, "received": recv["received"],
                                   "rejected": recv["rejected"], "lost": lost,
+                                  "duplicated": injected.get("duplicated", 0),
+                                  "injected": injected,
                                   "rejected_by_reason": recv["rejected_by_reason"]}
     log = np.load(run_dir / "edge_steps.npz")
     cost, source, version = log["cost"], log["source"], log["version"]

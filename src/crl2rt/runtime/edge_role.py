@@ -150,7 +150,7 @@ class EdgeRole:
                     last_status = now
                     on_status(self.status())
                 if not self.spin:
-                    peers.endpoint.wait(0.01)
+                    peers.wait(0.01, clock())
             self._flush(clock())
         peers.bye(clock())
 

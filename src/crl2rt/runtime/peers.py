@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import HandshakeError, ProtocolError
 from crl2rt.protocol import handshake, messages
+from crl2rt.protocol.faults import FaultInjector, FaultSpec
 from crl2rt.protocol.link import Receiver, Sender
 from crl2rt.protocol.udp import Address, UdpEndpoint
 from crl2rt.protocol.wire import Header, MsgType
@@ -35,23 +36,30 @@ class Link:
         self.last_heard = -math.inf
         self.said_bye = False
         self.drained = 0  # counted at shutdown without being acted on
+        self.faults: FaultInjector | None = None  # injected between socket and decoder
         self.latency = StageTelemetry(("one_way",))  # receive time - send time (same-host clocks)
 
     def counters(self) -> dict:
         lat = self.latency.summary()["one_way"]
         return {"peer": self.role, "address": f"{self.address[0]}:{self.address[1]}",
                 "sent": self.tx.sent, **self.rx.counters(), "drained": self.drained,
+                "injected": dict(self.faults.counts) if self.faults else {},
                 "one_way_us": {k: lat[k] for k in ("median_us", "p99_us", "p999_us", "max_us")}}
 
 
 class Peers:
     def __init__(self, role: str, config_hash: str, bind: Address, peers: dict[str, Address],
-                 key: bytes | None = None, clock: Callable[[], float] | None = None) -> None:
+                 key: bytes | None = None, faults: FaultSpec | None = None,
+                 fault_seed: int = 0) -> None:
         self.role = role
         self.config_hash = config_hash
         self.endpoint = UdpEndpoint(bind)
         self.links = {r: Link(r, (a[0], a[1]), key) for r, a in peers.items()}
         self._by_address = {link.address: link for link in self.links.values()}
+        if faults is not None and faults.active:
+            for i, link in enumerate(self.links.values()):
+                link.faults = FaultInjector(faults, fault_seed * 1000 + i)
+        self._faulty = [link for link in self.links.values() if link.faults is not None]
         self.unknown = Counter()
         self._hello = messages.encode_cold(handshake.hello(role, config_hash))
         self._last_hello = -math.inf
@@ -79,20 +87,36 @@ class Peers:
             link = self._by_address.get(address)
             if link is None:
                 self.unknown["unknown_peer"] += 1
-                continue
-            accepted = link.rx.accept(data)
-            if accepted is None:
-                continue
-            header, payload = accepted
-            link.last_heard = now
-            if now >= header.send_time:
-                link.latency.record(0, now - header.send_time)
-            if header.msg_type in (MsgType.HELLO, MsgType.HELLO_ACK):
-                self._on_hello(link, header, payload, now)
-            elif header.msg_type == MsgType.BYE:
-                link.said_bye = True
+            elif link.faults is not None:
+                link.faults.push(bytes(data), now)
             else:
-                yield link, header, payload
+                yield from self._handle(link, data, now)
+        for link in self._faulty:
+            for data in link.faults.pop(now):
+                yield from self._handle(link, data, now)
+
+    def _handle(self, link: Link, data, now: float) -> Iterator[tuple[Link, Header, memoryview]]:
+        accepted = link.rx.accept(data)
+        if accepted is None:
+            return
+        header, payload = accepted
+        link.last_heard = now
+        if now >= header.send_time:
+            link.latency.record(0, now - header.send_time)
+        if header.msg_type in (MsgType.HELLO, MsgType.HELLO_ACK):
+            self._on_hello(link, header, payload, now)
+        elif header.msg_type == MsgType.BYE:
+            link.said_bye = True
+        else:
+            yield link, header, payload
+
+    def wait(self, timeout: float, now: float | None = None) -> bool:
+        """Block up to ``timeout`` for a datagram, or until a held-back one falls due."""
+        if self._faulty and now is not None:
+            dues = [d for link in self._faulty if (d := link.faults.next_due()) is not None]
+            if dues:
+                timeout = min(timeout, max(0.0, min(dues) - now))
+        return self.endpoint.wait(timeout)
 
     def _on_hello(self, link: Link, header: Header, payload, now: float) -> None:
         try:

@@ -114,7 +114,7 @@ class PlantRole:
             peers.say_hello(now)
             for _ in peers.poll(now):
                 pass
-            peers.endpoint.wait(0.05)
+            peers.wait(0.05, clock())
         self.plant.reset()
         now = clock()
         self._t_start = now
@@ -132,12 +132,12 @@ class PlantRole:
                 if now - self._last_sent > self.resend_s:
                     self.counters.resends += 1
                     self._send_sensor(now)
-                peers.endpoint.wait(self.resend_s / 4)
+                peers.wait(self.resend_s / 4, clock())
             else:
                 self._take_actions(now)
                 if now < next_tick:
                     if next_tick - now > self.spin_s:  # sleep, but wake early and spin the rest
-                        peers.endpoint.wait(next_tick - now - self.spin_s)
+                        peers.wait(next_tick - now - self.spin_s, now)
                     continue
                 if self._action_step != self.k:
                     self.counters.missed_deadlines += 1
