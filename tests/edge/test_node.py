@@ -218,6 +218,8 @@ def test_bad_sensor_values_and_stale_steps_are_counted_not_fatal(cfg):
     assert node.counters.stale_steps == 1
     node.step(5, np.zeros(4), 0.0)  # steps 2..4 lost: the reference stays in time
     assert node.counters.skipped_steps == 3 and node.cpg.step == 6
+    action = node.step(2**63, np.zeros(4), 0.0)  # absurd jump: a restart, not 2^63 CPG steps
+    assert node.counters.resyncs == 1 and np.all(np.isfinite(action))
 
 
 def test_damage_is_flagged_and_counted(cfg):

@@ -95,6 +95,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fuzz(args: argparse.Namespace) -> int:
+    from crl2rt.runtime import fuzz
+
+    results = [fuzz.run(role, args.count, args.seed) for role in args.roles]
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        for r in results:
+            print(f"crl2rt-{r['role']}: {r['sent']} datagrams in {r['seconds']:.1f} s, "
+                  f"exit {r['exit_code']}, accounted {r['accounted']} (received {r['received']}, "
+                  f"rejected {r['rejected']}, oversize {r['oversize']}), answered {r['answers']}; by reason "
+                  f"{r['rejected_by_reason']}")
+    return 0 if all(r["exit_code"] == 0 for r in results) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crl2rt", description="CRL2RT: real-time cloud/edge RL control of a tandem-wing platform.")
@@ -141,6 +156,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--json", action="store_true", help="print the report as JSON")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=cmd_demo)
+    fz = sub.add_parser("fuzz", help="hostile datagrams at live roles: they must survive and count")
+    fz.add_argument("--roles", type=choices_list(("edge", "plant", "cloud")),
+                    default=["edge", "plant", "cloud"], help="comma-separated (default all three)")
+    fz.add_argument("--count", type=positive(int), default=100_000,
+                    help="datagrams per role (default 100000)")
+    fz.add_argument("--seed", type=int, default=0, help="mutation seed")
+    fz.add_argument("--json", action="store_true", help="print the results as JSON")
+    fz.set_defaults(func=cmd_fuzz)
     return parser
 
 

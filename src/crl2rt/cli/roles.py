@@ -40,14 +40,18 @@ def _parser(role: str, peers: list[str], default_port: int) -> argparse.Argument
     p.add_argument("--config", default=None, help="YAML config (default: the shipped default)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value (the same on every role)")
-    p.add_argument("--bind", type=_address, default=("0.0.0.0", default_port),
-                   help=f"HOST:PORT to listen on (default 0.0.0.0:{default_port})")
+    p.add_argument("--bind", type=_address, default=("127.0.0.1", default_port),
+                   help=f"HOST:PORT to listen on (default 127.0.0.1:{default_port}; another "
+                   "address needs a key or --insecure)")
     for peer, port in zip(peers, ({"plant": 9100, "edge": 9101, "cloud": 9102}[q] for q in peers),
                           strict=True):
         p.add_argument(f"--{peer}", type=_address, default=("127.0.0.1", port),
                        help=f"the {peer} role's HOST:PORT (default 127.0.0.1:{port})")
     p.add_argument("--key-file", type=Path, default=None,
-                   help="shared secret: datagrams carry an HMAC-SHA256 tag (same file everywhere)")
+                   help="shared secret: datagrams carry an HMAC-SHA256 tag (same key everywhere; "
+                   "or set CRL2RT_KEY); never logged")
+    p.add_argument("--insecure", action="store_true",
+                   help="allow a non-loopback --bind without a key (datagrams unauthenticated)")
     p.add_argument("--faults", default=None, metavar="SPEC",
                    help="inject faults on received datagrams, e.g. loss=0.1,dup=0.05,reorder=0.05,"
                    "corrupt=0.01 (names: loss dup reorder corrupt truncate oversize delay_ms "
@@ -70,6 +74,14 @@ def _run(role: str, args: argparse.Namespace, make) -> int:
 
         cfg = load_config(args.config, args.condition, overrides(args.set))
         key = args.key_file.read_bytes().strip() if args.key_file else None
+        if key is None and os.environ.get("CRL2RT_KEY"):
+            key = os.environ["CRL2RT_KEY"].encode()
+        if key is not None and len(key) < 16:
+            raise Crl2rtError("the HMAC key must be at least 16 bytes")
+        if key is None and not args.bind[0].startswith("127.") and not args.insecure:
+            raise Crl2rtError(f"binding {args.bind[0]} without a key would accept unauthenticated "
+                              "datagrams from the network: give --key-file (or CRL2RT_KEY), "
+                              "bind 127.0.0.1, or pass --insecure")
         peers = {name: getattr(args, name) for name in ("plant", "edge", "cloud")
                  if hasattr(args, name) and getattr(args, name) is not None}
         from crl2rt.protocol.faults import FaultSpec

@@ -37,6 +37,7 @@ from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import WeightBlobError
 
 TICP_BLOCK = 4096  # perturbation offsets drawn per refill
+MAX_SKIP = 2000  # readings lost in a row beyond which the node restarts the life (1 s at 2 kHz)
 
 
 @numba.njit(cache=True)
@@ -80,6 +81,7 @@ class EdgeCounters:
     bad_sensor: int = 0
     skipped_steps: int = 0
     stale_steps: int = 0
+    resyncs: int = 0
     damage: int = 0
     installs: int = 0
     rollbacks: int = 0
@@ -207,9 +209,14 @@ class EdgeNode:
             c.bad_sensor += bad
         phi = self._phi
         cpg = self.cpg
-        while cpg.step < step_index - self._origin:  # lost readings: keep the reference in time
+        gap = step_index - self._origin - cpg.step
+        if gap > MAX_SKIP:  # not a few lost readings: a new start (or a hostile step number)
+            c.resyncs += 1
+            self.reset(phi, step_index)
+            gap = 0
+        for _ in range(gap):  # lost readings: keep the reference in time
             cpg.advance()
-            c.skipped_steps += 1
+        c.skipped_steps += gap
         self._next = step_index + 1
         ref = cpg.current
         t1 = timer() if timer else 0

@@ -106,6 +106,14 @@ class Peers:
         if header.msg_type in (MsgType.HELLO, MsgType.HELLO_ACK):
             self._on_hello(link, header, payload, now)
         elif header.msg_type == MsgType.BYE:
+            try:
+                reason = messages.decode_cold(payload).get("reason")
+            except ProtocolError as exc:
+                link.rx.reject(exc.reason)
+                return
+            if not isinstance(reason, str):
+                link.rx.reject("decode")
+                return
             link.said_bye = True
         else:
             yield link, header, payload
@@ -126,7 +134,13 @@ class Peers:
             return
         if header.msg_type == MsgType.HELLO:  # always answer, so a mismatch fails on both sides
             self.send(link.role, MsgType.HELLO_ACK, self._hello, now)
-        handshake.check(fields, link.role, self.config_hash)
+        try:
+            handshake.check(fields, link.role, self.config_hash)
+        except HandshakeError:
+            if not link.ready:
+                raise  # at start-up a mismatch is fatal, with the reason, on both sides
+            link.rx.reject("handshake")  # later: a stale or hostile HELLO, refused and counted
+            return
         link.ready = True
 
     def bye(self, now: float, reason: str = "stop") -> None:
