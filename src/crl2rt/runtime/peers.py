@@ -50,10 +50,11 @@ class Link:
 class Peers:
     def __init__(self, role: str, config_hash: str, bind: Address, peers: dict[str, Address],
                  key: bytes | None = None, faults: FaultSpec | None = None,
-                 fault_seed: int = 0) -> None:
+                 fault_seed: int = 0, endpoint=None) -> None:
         self.role = role
         self.config_hash = config_hash
-        self.endpoint = UdpEndpoint(bind)
+        # anything with send / recv / wait / close and the counters: UDP, or an in-memory network
+        self.endpoint = endpoint if endpoint is not None else UdpEndpoint(bind)
         self.links = {r: Link(r, (a[0], a[1]), key) for r, a in peers.items()}
         self._by_address = {link.address: link for link in self.links.values()}
         if faults is not None and faults.active:
