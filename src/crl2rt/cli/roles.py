@@ -148,6 +148,8 @@ def edge_main(argv: list[str] | None = None) -> int:
     p.add_argument("--classical-only", action="store_true", help="never run the actor")
     p.add_argument("--no-cloud", action="store_true", help="run without a cloud (classical only)")
     p.add_argument("--log", type=Path, default=None, help="write per-step cost/source/version (.npz)")
+    p.add_argument("--cloud-timeout-ms", type=positive(float), default=50.0,
+                   help="cloud silent this long: classical only until heard again (default 50)")
     p.add_argument("--spin", action="store_true",
                    help="busy-poll the socket instead of sleeping: lowest latency, one core fully used")
     args = p.parse_args(argv)
@@ -159,7 +161,8 @@ def edge_main(argv: list[str] | None = None) -> int:
         def __init__(self, cfg, net):
             from crl2rt.runtime.edge_role import EdgeRole
 
-            self.role = EdgeRole(cfg, net, args.controller, args.classical_only, spin=args.spin)
+            self.role = EdgeRole(cfg, net, args.controller, args.classical_only,
+                                 cloud_timeout_s=args.cloud_timeout_ms * 1e-3, spin=args.spin)
             self.run, self.report = self.role.run, self.role.report
 
         def finish(self):
@@ -176,6 +179,8 @@ def cloud_main(argv: list[str] | None = None) -> int:
     p.add_argument("--chunk-size", type=positive(int), default=1024,
                    help="weight chunk payload bytes (default 1024, under a 1500-byte MTU)")
     p.add_argument("--checkpoint", type=Path, default=None, help="save the learner here at exit")
+    p.add_argument("--checkpoint-every-s", type=float, default=0.0,
+                   help="also save it this often while running (default 0: only at exit)")
     p.add_argument("--resume", type=Path, default=None, help="resume the learner from a checkpoint")
     p.add_argument("--nice", type=int, default=10,
                    help="niceness added to the trainer (default 10: on a shared host the control "
@@ -195,7 +200,9 @@ def cloud_main(argv: list[str] | None = None) -> int:
         def __init__(self, cfg, net):
             from crl2rt.runtime.cloud_role import CloudRole
 
-            self.role = CloudRole(cfg, net, args.device, args.chunk_size)
+            self.role = CloudRole(cfg, net, args.device, args.chunk_size,
+                                  checkpoint=args.checkpoint,
+                                  checkpoint_every_s=args.checkpoint_every_s)
             if args.resume:
                 from crl2rt.cloud import checkpoint
 

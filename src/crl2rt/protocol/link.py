@@ -8,6 +8,9 @@ timestamp is no older than that against the newest accepted (``stale``). Every d
 offered is counted once: accepted, or rejected under exactly one reason; skipped sequence
 numbers are ``lost`` until they arrive late. So for a stream without duplication or
 corruption in transit, sent = received + rejected + lost once the sender's tail is counted.
+A HELLO numbered 1 on a running link means the peer restarted: its sequence state is
+forgotten (a new session; a replayed first HELLO can reset the window too, see
+docs/reliability.md).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ class Receiver:
         self.rejected: Counter[str] = Counter()
         self.lost = 0  # sequence numbers skipped and not (yet) seen late
         self._missing: dict[int, set[int]] = {}
+        self.sessions = 0  # peer restarts seen (a HELLO numbered 1 on a running link)
 
     def accept(self, data: bytes | bytearray | memoryview) -> tuple[wire.Header, memoryview] | None:
         """The header and payload of a good, fresh datagram; None (counted) for any other."""
@@ -56,6 +60,9 @@ class Receiver:
             self.rejected[exc.reason] += 1
             return None
         t = header.msg_type
+        if t == wire.MsgType.HELLO and header.seq == 1 and self.highest.get(t, 0) > 0:
+            self.new_session()  # the peer restarted: its numbering starts again from 1
+            self.sessions += 1
         last = self.highest.get(t, 0)
         if header.seq <= last:
             missing = self._missing.get(t)
@@ -81,6 +88,12 @@ class Receiver:
         self.received += 1
         return header, payload
 
+    def new_session(self) -> None:
+        """The peer restarted: forget its sequence numbers (the counters stay)."""
+        self.highest.clear()
+        self.newest_time.clear()
+        self._missing.clear()
+
     def reject(self, reason: str) -> None:
         """Count a datagram that passed the framing but failed its message decoding."""
         self.received -= 1
@@ -88,4 +101,5 @@ class Receiver:
 
     def counters(self) -> dict:
         return {"received": self.received, "rejected": sum(self.rejected.values()),
+                "sessions": self.sessions,
                 "rejected_by_reason": dict(self.rejected), "lost": self.lost}

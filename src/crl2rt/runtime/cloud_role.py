@@ -6,7 +6,9 @@ slices of at most ``slice_s`` between socket polls, so the trainer never starves
 backlog beyond ``max_backlog`` updates is dropped and counted (the trainer cannot keep up
 with 2000 rows/s on a small CPU: the report says how far it fell behind). Every
 ``runner.publish_every`` updates the actor is exported and its chunks sent; the newest
-version is re-sent every ``resend_s`` until the edge's heartbeat reports it installed.
+version is re-sent every ``resend_s`` until the edge's heartbeat reports it installed. A
+HEARTBEAT goes to the edge every ``heartbeat_s`` (its watchdog), and with ``checkpoint`` and
+``checkpoint_every_s`` the learner is saved periodically, so a killed cloud restarts from it.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from crl2rt.runtime.peers import Peers
 class CloudRole:
     def __init__(self, cfg: Config, peers: Peers, device: str | None = None,
                  chunk_size: int = 1024, slice_s: float = 0.005, max_backlog: float = 2000.0,
-                 resend_s: float = 0.3) -> None:
+                 resend_s: float = 0.3, heartbeat_s: float = 0.01, checkpoint=None,
+                 checkpoint_every_s: float = 0.0) -> None:
         from crl2rt.cloud.learner import Learner
 
         self.cfg, self.peers = cfg, peers
@@ -40,6 +43,9 @@ class CloudRole:
         self._chunks: list[bytes] = []
         self._chunk_version = 0
         self._last_send = -math.inf
+        self.heartbeat_s = heartbeat_s  # the edge's watchdog listens for these
+        self.checkpoint, self.checkpoint_every_s = checkpoint, checkpoint_every_s
+        self.checkpoints_written = 0
 
     def _on_transitions(self, link, payload) -> None:
         try:
@@ -77,7 +83,8 @@ class CloudRole:
 
     def run(self, clock: Callable[[], float], stop: Callable[[], bool], on_status=None) -> None:
         peers = self.peers
-        last_status = -math.inf
+        last_status = last_beat = -math.inf
+        last_checkpoint = clock()
         while not stop() and not peers.links["edge"].said_bye:
             now = clock()
             peers.say_hello(now)
@@ -96,7 +103,19 @@ class CloudRole:
                     link.rx.reject("unexpected")
             if peers.ready("edge"):
                 self._train(clock)
-                self._send_weights(clock())
+                now = clock()
+                self._send_weights(now)
+                if now - last_beat >= self.heartbeat_s:
+                    last_beat = now
+                    peers.send("edge", MsgType.HEARTBEAT, messages.encode_cold(
+                        {"updates": self.learner.counters.updates}), now)
+                if (self.checkpoint is not None and self.checkpoint_every_s > 0
+                        and now - last_checkpoint >= self.checkpoint_every_s):
+                    last_checkpoint = now
+                    from crl2rt.cloud import checkpoint
+
+                    checkpoint.save(self.learner, self.checkpoint)
+                    self.checkpoints_written += 1
             if on_status is not None and now - last_status >= 1.0:
                 last_status = now
                 on_status(self.status())

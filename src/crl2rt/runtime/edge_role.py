@@ -5,8 +5,9 @@ damage event), then the transition row packed into the current TRANSITIONS batch
 the cloud when full). Between steps: weight chunks from the cloud are reassembled and offered
 to the node (validated there, installed in its next classical slot), and a HEARTBEAT carrying
 the installed version goes to the cloud every ``heartbeat_s``. All per-stage times go into the
-node's telemetry. The cloud silent for ``cloud_timeout_s`` (after it was heard): classical
-only, said in the status, until it is heard again. The plant needs no cloud to be controlled.
+node's telemetry. The cloud (which heartbeats every 10 ms) silent for ``cloud_timeout_s``
+(50 ms, 100 control cycles, after it was first heard): classical only, said in the status and
+counted, until it is heard again. The plant needs no cloud to be controlled.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
 class EdgeRole:
     def __init__(self, cfg: Config, peers: Peers, controller: str | None = None,
                  classical_only: bool = False, log_steps: int = 2_000_000,
-                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 2.0, spin: bool = False) -> None:
+                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 0.05, spin: bool = False) -> None:
         self.cfg, self.peers = cfg, peers
         self.spin = spin  # busy-poll the socket: lowest latency, one core fully used
         self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only,
@@ -48,6 +49,7 @@ class EdgeRole:
         self._reset_pending = False
         self._started = False
         self.cloud_silent = False
+        self.cloud_silent_events = 0
         n = log_steps
         self.log_cost, self.log_source = np.zeros(n, np.float32), np.zeros(n, np.int8)
         self.log_version = np.zeros(n, np.int32)
@@ -159,6 +161,8 @@ class EdgeRole:
         silent = cloud.ready and now - cloud.last_heard > self.cloud_timeout_s
         if silent != self.cloud_silent:
             self.cloud_silent = silent
+            if silent:
+                self.cloud_silent_events += 1
             self.node.force_classical(silent or self.classical_only)
 
     def status(self) -> dict:
@@ -166,6 +170,7 @@ class EdgeRole:
         recent = self.log_cost[max(0, n - 2000) : n]
         cloud = self.peers.links.get("cloud")
         return {"role": "edge", "steps": self.node.counters.steps, "mode": self.node.mode,
+                "cloud_silent_events": self.cloud_silent_events,
                 "plant_ready": self.peers.links["plant"].ready,
                 "cloud_ready": bool(cloud and cloud.ready),
                 "weight_version": self.node.version, "cloud_silent": self.cloud_silent,
