@@ -50,6 +50,8 @@ class EdgeRole:
         self._started = False
         self.cloud_silent = False
         self.cloud_silent_events = 0
+        self.cloud_events: list[dict] = []
+        self._heard_step = 0
         n = log_steps
         self.log_cost, self.log_source = np.zeros(n, np.float32), np.zeros(n, np.int8)
         self.log_version = np.zeros(n, np.int32)
@@ -136,6 +138,8 @@ class EdgeRole:
                 peers.say_hello(now)
                 for link, header, payload in peers.poll(now):
                     t = header.msg_type
+                    if link.role == "cloud":
+                        self._heard_step = self.node.counters.steps  # for the watchdog's record
                     if t == MsgType.SENSOR and link.role == "plant":
                         self._on_sensor(link, payload, clock(), clock_ns)
                     elif t == MsgType.WEIGHTS_CHUNK and link.role == "cloud":
@@ -163,6 +167,11 @@ class EdgeRole:
             self.cloud_silent = silent
             if silent:
                 self.cloud_silent_events += 1
+            # the control step of the change, and control steps since the cloud's last datagram
+            event = {"silent": silent, "step": self.node.counters.steps}
+            if silent:
+                event["steps_since_heard"] = self.node.counters.steps - self._heard_step
+            self.cloud_events.append(event)
             self.node.force_classical(silent or self.classical_only)
 
     def status(self) -> dict:
@@ -179,7 +188,7 @@ class EdgeRole:
 
     def report(self) -> dict:
         tel = self.node.telemetry
-        return {**self.status(), "edge": self.node.report(),
+        return {**self.status(), "edge": self.node.report(), "cloud_events": self.cloud_events,
                 "total_histogram": tel.histogram(tel.index["total"]),
                 "transitions_sent": self.transitions_sent,
                 "weights": {"superseded": self.reassembler.superseded,

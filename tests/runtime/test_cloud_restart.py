@@ -1,0 +1,79 @@
+"""Kill the cloud mid-run: the edge goes classical-only within 100 cycles and the plant keeps
+its clock; a cloud restarted from its periodic checkpoint re-handshakes, new weights arrive,
+and learning continues from where the checkpoint left it."""
+
+from __future__ import annotations
+
+import json
+import selectors
+import signal
+import time
+
+import pytest
+
+from crl2rt.runtime.demo import Role, free_ports
+
+pytest.importorskip("torch")
+
+
+def _pump(sel, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for key, _ in sel.select(0.05):
+            key.data.read()
+
+
+@pytest.mark.slow
+def test_killed_cloud_falls_back_then_resumes_from_its_checkpoint(tmp_path):
+    p_plant, p_edge, p_cloud = free_ports(3)
+    a = {"plant": f"127.0.0.1:{p_plant}", "edge": f"127.0.0.1:{p_edge}", "cloud": f"127.0.0.1:{p_cloud}"}
+    common = ["--status", "--set", "runner.publish_every=5"]
+    ckpt = tmp_path / "learner.pt"
+    sel = selectors.DefaultSelector()
+    roles = []
+
+    def start(name, argv):
+        r = Role(name, [*common, "--bind", a[name], "--report", str(tmp_path / f"{name}.json"), *argv],
+                 tmp_path)
+        sel.register(r.proc.stdout, selectors.EVENT_READ, r)
+        roles.append(r)
+        return r
+
+    cloud_args = ["--edge", a["edge"], "--checkpoint", str(ckpt), "--checkpoint-every-s", "0.5"]
+    try:
+        cloud = start("cloud", cloud_args)
+        _pump(sel, 0.1)
+        while not cloud.status:
+            _pump(sel, 0.2)
+        edge = start("edge", ["--plant", a["plant"], "--cloud", a["cloud"]])
+        while not edge.status.get("cloud_ready"):
+            _pump(sel, 0.2)
+        plant = start("plant", ["--edge", a["edge"], "--pacing", "realtime", "--steps", "40000"])
+        while edge.status.get("weight_version", 0) < 2 or not ckpt.exists():
+            _pump(sel, 0.2)
+        cloud.proc.send_signal(signal.SIGKILL)
+        cloud.proc.wait()
+        _pump(sel, 2.5)
+        assert edge.status["mode"] == "classical-only" and edge.status["cloud_silent"]
+        version_before = edge.status["weight_version"]
+        sel.unregister(cloud.proc.stdout)
+        roles.remove(cloud)
+        cloud = start("cloud", [*cloud_args, "--resume", str(ckpt)])
+        deadline = time.monotonic() + 60
+        while not (edge.status.get("mode") == "interleaved"
+                   and edge.status.get("weight_version", 0) > version_before):
+            assert time.monotonic() < deadline, edge.status
+            _pump(sel, 0.2)
+        plant.proc.wait(60)
+    finally:
+        for r in reversed(roles):
+            r.stop(grace=10)
+        sel.close()
+    edge_report = json.loads((tmp_path / "edge.json").read_text())
+    plant_report = json.loads((tmp_path / "plant.json").read_text())
+    silences = [e for e in edge_report["cloud_events"] if e["silent"]]
+    assert silences, edge_report["cloud_events"]
+    assert silences[0]["steps_since_heard"] <= 100  # classical-only within 100 control cycles
+    assert edge_report["links"]["cloud"]["sessions"] == 1  # the restart was seen as one
+    assert plant_report["steps"] == 40000 and plant_report["watchdog_zero"] == 0
+    assert edge_report["edge"]["counters"]["damage"] == 0
