@@ -119,3 +119,16 @@ def run(cfg: Config, controller: str, steps: int, *, classical_only: bool = Fals
     return RunLog(cfg.condition.name, controller, classical_only, costs, sources, versions,
                   node.counters.damage, learner.counters.updates if learner else 0,
                   node.report(), learner_info)
+
+
+def compare(condition: str, controller: str, steps: int, seed: int,
+            overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The classical controller alone and inside CRL2RT on the same seed (a picklable job)."""
+    from crl2rt.config import load_config
+
+    cfg = load_config(condition=condition, overrides=overrides).replace(seed=seed)
+    classical = run(cfg, controller, steps, classical_only=True)
+    crl2rt = run(cfg, controller, steps, device="cpu")
+    return {"condition": condition, "controller": controller, "seed": seed, "steps": steps,
+            "classical": classical.cost_last_quarter(), "crl2rt": crl2rt.cost_last_quarter(),
+            "damage_events": crl2rt.damage_events}
