@@ -279,3 +279,11 @@ def test_shield_gives_the_actors_turn_to_the_classical_controller(cfg):
     assert node.transition[tr.SOURCE] == tr.SOURCE_FALLBACK
     assert node.counters.shielded == 1 and node.counters.fallbacks == 0
     assert np.all(np.isfinite(near))
+
+
+def test_warm_up_leaves_the_node_as_if_fresh(cfg):
+    warmed, fresh = EdgeNode(cfg), EdgeNode(cfg)
+    warmed.warm_up()
+    assert warmed.counters == fresh.counters and warmed.active is None and warmed.version == 0
+    for k, phi in enumerate(_readings(50)):
+        assert np.array_equal(warmed.step(k, phi, 0.0), fresh.step(k, phi, 0.0))

@@ -145,6 +145,33 @@ class EdgeNode:
                 "pending_version": self.pending[1] if self.pending else None,
                 "counters": vars(self.counters).copy(), "latency": self.telemetry.summary()}
 
+    def warm_up(self) -> None:
+        """Run every per-step path once (compiling the numba kernels), then start afresh.
+
+        Role processes call it before their loop, so the first real step is not a multi-second
+        compile on a machine whose kernel cache is cold.
+        """
+        saved = (self.active, self.version, self.previous, self.pending, self.forced_classical)
+        counters = self.counters
+        rng_state, offsets, index = self._rng.bit_generator.state, self._offsets.copy(), self._offset_index
+        self.counters = EdgeCounters()
+        if self.active is None:
+            zeros = ActorWeights(tuple(np.zeros((o, i), np.float32) for i, o, _ in self.shape),
+                                 tuple(np.zeros(o, np.float32) for _, o, _ in self.shape),
+                                 tuple(a for *_, a in self.shape))
+            self.active, self.forced_classical = zeros, False
+        self.reset(np.zeros(tr.N_ACTIONS))
+        for k in range(4):
+            self.step(k, np.zeros(tr.N_ACTIONS), 0.0)
+        self.active, self.version, self.previous, self.pending, self.forced_classical = saved
+        self.counters = counters
+        self._rng.bit_generator.state = rng_state
+        self._offsets[:] = offsets
+        self._offset_index = index
+        self.telemetry.reset()
+        self.cpg.reset()
+        self.reset(np.zeros(tr.N_ACTIONS))
+
     def force_classical(self, on: bool) -> None:
         """Classical-only on every step (e.g. the cloud went silent); weights stay installed."""
         self.forced_classical = on or self.cfg.edge.actor_steps == 0

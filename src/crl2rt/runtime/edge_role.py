@@ -38,6 +38,7 @@ class EdgeRole:
         self.spin = spin  # busy-poll the socket: lowest latency, one core fully used
         self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only,
                              timer=time.perf_counter_ns)
+        self.node.warm_up()  # compile the kernels now, not on the first control step
         self.classical_only = classical_only
         self.layout = self.node.layout
         per = messages.rows_per_datagram(cfg.task.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)

@@ -45,6 +45,8 @@ class PlantRole:
             raise ValueError(f"pacing must be lockstep or realtime, got {pacing!r}")
         self.cfg, self.peers, self.pacing, self.max_steps = cfg, peers, pacing, steps
         self.plant = Plant(cfg)
+        self.plant.step(np.zeros(4))  # compile the integrator now, not on the first tick
+        self.plant.reset()
         self.resend_s, self.watchdog_s = resend_s, watchdog_s
         self.spin_s = spin_s  # realtime: spin (not sleep) this long before each tick
         self.counters = PlantCounters()
