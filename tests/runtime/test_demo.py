@@ -62,8 +62,9 @@ def test_a_role_with_another_config_is_refused_on_both_sides(tmp_path):
 @pytest.mark.slow
 def test_faults_on_every_link_are_rejected_counted_and_survived(tmp_path):
     faults = "loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01"
-    report = run_demo(3000, tmp_path / "faulty", faults=faults)
+    report = run_demo(3000, tmp_path / "faulty", faults=faults, sets=["runner.publish_every=5"])
     assert report["steps"] == 3000 and report["damage_events"] == 0
+    assert report["weights_installed"] >= 1  # chunked weights get through a lossy link
     framing = ("crc", "length", "version", "magic", "type", "truncated", "oversize")
     for name, c in report["links"].items():
         inj, rej = c["injected"], c["rejected_by_reason"]

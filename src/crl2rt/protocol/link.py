@@ -41,8 +41,10 @@ class Sender:
 class Receiver:
     """Checks incoming datagrams of one link and counts each by outcome."""
 
-    def __init__(self, key: bytes | None = None, max_age: float | None = None) -> None:
+    def __init__(self, key: bytes | None = None, max_age: float | None = None,
+                 late_ok: frozenset[int] = frozenset({wire.MsgType.WEIGHTS_CHUNK})) -> None:
         self.key = key
+        self.late_ok = late_ok  # types whose late (skipped, then arriving) datagrams are still used
         self.max_age = max_age
         self.highest: dict[int, int] = {}  # per message type
         self.newest_time: dict[int, float] = {}
@@ -51,6 +53,7 @@ class Receiver:
         self.lost = 0  # sequence numbers skipped and not (yet) seen late
         self._missing: dict[int, set[int]] = {}
         self.sessions = 0  # peer restarts seen (a HELLO numbered 1 on a running link)
+        self.late_accepted = 0
 
     def accept(self, data: bytes | bytearray | memoryview) -> tuple[wire.Header, memoryview] | None:
         """The header and payload of a good, fresh datagram; None (counted) for any other."""
@@ -69,6 +72,10 @@ class Receiver:
             if missing is not None and header.seq in missing:  # late: no longer lost
                 missing.discard(header.seq)
                 self.lost -= 1
+                if t in self.late_ok:  # order does not matter to these (weight chunks)
+                    self.received += 1
+                    self.late_accepted += 1
+                    return header, payload
                 self.rejected["reordered"] += 1
             else:
                 self.rejected["duplicate"] += 1
@@ -101,5 +108,5 @@ class Receiver:
 
     def counters(self) -> dict:
         return {"received": self.received, "rejected": sum(self.rejected.values()),
-                "sessions": self.sessions,
+                "sessions": self.sessions, "late_accepted": self.late_accepted,
                 "rejected_by_reason": dict(self.rejected), "lost": self.lost}

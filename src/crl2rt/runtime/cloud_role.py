@@ -5,8 +5,9 @@ composer); updates are owed at ``runner.updates_per_step`` per row received and 
 slices of at most ``slice_s`` between socket polls, so the trainer never starves the link; a
 backlog beyond ``max_backlog`` updates is dropped and counted (the trainer cannot keep up
 with 2000 rows/s on a small CPU: the report says how far it fell behind). Every
-``runner.publish_every`` updates the actor is exported and its chunks sent; the newest
-version is re-sent every ``resend_s`` until the edge's heartbeat reports it installed. A
+``runner.publish_every`` updates the actor is exported and its chunks sent, but only once the
+edge's heartbeat reports the previous version installed (or 2 s passed); the newest version
+is re-sent every ``resend_s`` until the edge reports it. A
 HEARTBEAT goes to the edge every ``heartbeat_s`` (its watchdog), and with ``checkpoint`` and
 ``checkpoint_every_s`` the learner is saved periodically, so a killed cloud restarts from it.
 """
@@ -26,7 +27,7 @@ from crl2rt.runtime.peers import Peers
 class CloudRole:
     def __init__(self, cfg: Config, peers: Peers, device: str | None = None,
                  chunk_size: int = 1024, slice_s: float = 0.005, max_backlog: float = 2000.0,
-                 resend_s: float = 0.3, heartbeat_s: float = 0.01, checkpoint=None,
+                 resend_s: float = 0.1, heartbeat_s: float = 0.01, checkpoint=None,
                  checkpoint_every_s: float = 0.0) -> None:
         from crl2rt.cloud.learner import Learner
 
@@ -44,6 +45,8 @@ class CloudRole:
         self._chunk_version = 0
         self._last_send = -math.inf
         self.heartbeat_s = heartbeat_s  # the edge's watchdog listens for these
+        self._published_at = -math.inf
+        self.max_version_age_s = 2.0
         self.checkpoint, self.checkpoint_every_s = checkpoint, checkpoint_every_s
         self.checkpoints_written = 0
 
@@ -67,8 +70,13 @@ class CloudRole:
             self.due -= 1.0
             if self.learner.update():
                 self.since_publish += 1
-        if self.since_publish >= self.cfg.runner.publish_every:
+        delivered = self.edge_version >= self._chunk_version
+        overdue = clock() - self._published_at > self.max_version_age_s
+        if self.since_publish >= self.cfg.runner.publish_every and (delivered or overdue):
+            # never supersede a version the edge is still assembling (under loss it would
+            # never complete one), unless the edge stays silent about it for too long
             self.since_publish = 0
+            self._published_at = clock()
             blob, version = self.learner.export()
             self._chunks = chunks.split(blob, version, self.chunk_size)
             self._chunk_version = version
