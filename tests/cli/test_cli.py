@@ -10,7 +10,9 @@ from crl2rt.cli.main import main
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["baselines", "--help"], ["bench", "plant", "--help"],
-                                  ["bench", "edge", "--help"]])
+                                  ["bench", "edge", "--help"], ["bench", "trainer", "--help"],
+                                  ["bench", "wire", "--help"], ["run", "--help"], ["demo", "--help"],
+                                  ["fuzz", "--help"]])
 def test_help_exits_zero(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
@@ -76,3 +78,31 @@ def test_resume_under_another_config_is_a_clear_error(tmp_path, capsys):
     code = main(["run", "--steps", "50", "--quiet", "--resume", str(out / "learner.pt"),
                  "--set", "learner.gamma=0.5"])
     assert code == 2 and "config" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("role", ["plant", "edge", "cloud"])
+def test_role_commands_have_help(role, capsys):
+    from crl2rt.cli import roles
+
+    with pytest.raises(SystemExit) as exc:
+        getattr(roles, f"{role}_main")(["--help"])
+    assert exc.value.code == 0 and "--bind" in capsys.readouterr().out
+
+
+def test_role_command_bad_address_and_faults_are_clear_errors(capsys):
+    from crl2rt.cli import roles
+
+    with pytest.raises(SystemExit) as exc:
+        roles.edge_main(["--bind", "nonsense"])
+    assert exc.value.code == 2 and "HOST:PORT" in capsys.readouterr().err
+    assert roles.edge_main(["--bind", "127.0.0.1:0", "--no-cloud", "--faults", "loss=3"]) == 2
+    assert "probability" in capsys.readouterr().err
+
+
+def test_bench_trainer_json(capsys):
+    pytest.importorskip("torch")
+    assert main(["bench", "trainer", "--updates", "5", "--device", "cpu", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    row = report["devices"][0]
+    assert row["device"] == "cpu" and row["updates_per_s"] > 0
+    assert row["updates_per_control_step"] == pytest.approx(row["updates_per_s"] / 2000)
