@@ -20,8 +20,8 @@ from crl2rt.control.actor import ActorWeights, NumpyActor, decode_blob, encode_b
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.edge.telemetry import StageTelemetry
-from crl2rt.edge.transition import DAMAGE
 from crl2rt.plant.simulator import Plant
+from crl2rt.runtime.classical import advance
 
 PAPER_SLOWEST_US = 395.0  # the paper's slowest cycle, Table 7 (2534 Hz)
 TARGETS = {"total_median_us": 20.0, "total_p999_us": 100.0, "numpy_vs_torch": 4.0}
@@ -63,11 +63,7 @@ def _closed_loop(node: EdgeNode, plant: Plant, steps: int, progress=None) -> Sta
             t0 = clock()
             action = node.step(k, phi, 0.0)
             node.telemetry.record(total, (clock() - t0) * 1e-9)
-            if node.transition[DAMAGE]:  # a new life, as the runners do
-                phi = plant.reset()
-                node.reset(phi, k + 1)
-            else:
-                phi = plant.step(action)
+            phi = advance(plant, node, action, k)  # a damage event starts a new life
             if progress is not None and (k + 1) % 5000 == 0:
                 progress(5000)
     return node.telemetry

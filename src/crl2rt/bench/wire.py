@@ -23,7 +23,7 @@ from crl2rt.runtime.demo import run_demo
 TARGETS = {"lockstep_steps_per_s": 4000.0, "realtime_missed_fraction": 0.001}
 
 
-def _hops(report: dict, run_dir: Path) -> dict[str, Any]:
+def _hops(run_dir: Path) -> dict[str, Any]:
     hops = {}
     for role in ("plant", "edge", "cloud"):
         r = json.loads((run_dir / f"{role}.json").read_text())
@@ -42,11 +42,11 @@ def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz
     with tempfile.TemporaryDirectory() as tmp:
         lock_dir = Path(tmp) / "lockstep"
         lock = run_demo(steps, lock_dir, condition, progress=progress)
-        lock_hops = _hops(lock, lock_dir)
+        lock_hops = _hops(lock_dir)
         rt_steps = int(round(seconds / cfg.sim.dt))
         rt_dir = Path(tmp) / "realtime"
         rt = run_demo(rt_steps, rt_dir, condition, pacing="realtime", progress=progress)
-        rt_hops = _hops(rt, rt_dir)
+        rt_hops = _hops(rt_dir)
     return {
         "condition": condition,
         "lockstep_steps": lock["steps"], "lockstep_steps_per_s": lock["control_hz"],

@@ -36,6 +36,16 @@ class ClassicalRun:
         return float(np.mean(self.costs[-max(1, self.steps // 4) :]))
 
 
+def advance(plant: Plant, node: EdgeNode, action: np.ndarray, step: int) -> np.ndarray:
+    """The next reading: one plant step with ``action``, or, if the node just flagged damage,
+    a new life (plant at rest, node reset to start at ``step + 1``)."""
+    if node.transition[DAMAGE]:
+        phi = plant.reset()
+        node.reset(phi, step + 1)
+        return phi
+    return plant.step(action)
+
+
 def run_classical(cfg: Config, controller: str, steps: int, integrator: str | None = None,
                   progress=None) -> ClassicalRun:
     """Run ``controller`` alone for ``steps`` plant steps; ``progress(n)`` is called every 1000."""
@@ -47,11 +57,7 @@ def run_classical(cfg: Config, controller: str, steps: int, integrator: str | No
     for k in range(steps):
         action = node.step(k, phi, 0.0)
         costs[k] = node.transition[COST]
-        if node.transition[DAMAGE]:
-            phi = plant.reset()
-            node.reset(phi, k + 1)
-        else:
-            phi = plant.step(action)
+        phi = advance(plant, node, action, k)
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000)
     if progress is not None and steps % 1000:

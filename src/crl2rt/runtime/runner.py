@@ -23,6 +23,7 @@ from crl2rt.edge import transition as tr
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
+from crl2rt.runtime.classical import advance
 
 
 @dataclass
@@ -102,11 +103,7 @@ def run(cfg: Config, controller: str, steps: int, *, classical_only: bool = Fals
                 if since_publish >= publish_every:
                     since_publish = 0
                     node.offer_weights(*learner.export())
-            if row[tr.DAMAGE]:
-                phi = plant.reset()
-                node.reset(phi, k + 1)
-            else:
-                phi = plant.step(action)
+            phi = advance(plant, node, action, k)
             if progress is not None and (k + 1) % 1000 == 0:
                 progress(1000, {"cost": float(costs[k - 999 : k + 1].mean()),
                                 "version": node.version, "damage": node.counters.damage})
