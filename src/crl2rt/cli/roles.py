@@ -148,8 +148,8 @@ def edge_main(argv: list[str] | None = None) -> int:
     p.add_argument("--classical-only", action="store_true", help="never run the actor")
     p.add_argument("--no-cloud", action="store_true", help="run without a cloud (classical only)")
     p.add_argument("--log", type=Path, default=None, help="write per-step cost/source/version (.npz)")
-    p.add_argument("--cloud-timeout-ms", type=positive(float), default=50.0,
-                   help="cloud silent this long: classical only until heard again (default 50)")
+    p.add_argument("--cloud-timeout-ms", type=positive(float), default=40.0,
+                   help="cloud silent this long: classical only until heard again (default 40)")
     p.add_argument("--spin", action="store_true",
                    help="busy-poll the socket instead of sleeping: lowest latency, one core fully used")
     args = p.parse_args(argv)

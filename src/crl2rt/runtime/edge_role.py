@@ -6,7 +6,7 @@ the cloud when full). Between steps: weight chunks from the cloud are reassemble
 to the node (validated there, installed in its next classical slot), and a HEARTBEAT carrying
 the installed version goes to the cloud every ``heartbeat_s``. All per-stage times go into the
 node's telemetry. The cloud (which heartbeats every 10 ms) silent for ``cloud_timeout_s``
-(50 ms, 100 control cycles, after it was first heard): classical only, said in the status and
+(40 ms, 80 control cycles, after it was first heard): classical only, said in the status and
 counted, until it is heard again. The plant needs no cloud to be controlled.
 """
 
@@ -33,7 +33,7 @@ MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
 class EdgeRole:
     def __init__(self, cfg: Config, peers: Peers, controller: str | None = None,
                  classical_only: bool = False, log_steps: int = 2_000_000,
-                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 0.05, spin: bool = False) -> None:
+                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 0.04, spin: bool = False) -> None:
         self.cfg, self.peers = cfg, peers
         self.spin = spin  # busy-poll the socket: lowest latency, one core fully used
         self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only,
