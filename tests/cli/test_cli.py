@@ -99,6 +99,16 @@ def test_role_command_bad_address_and_faults_are_clear_errors(capsys):
     assert "probability" in capsys.readouterr().err
 
 
+def test_role_command_bad_scheduling_is_a_clear_error(capsys):
+    from crl2rt.cli import roles
+
+    with pytest.raises(SystemExit) as exc:
+        roles.plant_main(["--cpus", "two"])
+    assert exc.value.code == 2 and "CPU list" in capsys.readouterr().err
+    assert roles.plant_main(["--bind", "127.0.0.1:0", "--rt-priority", "120"]) == 2
+    assert "1-99" in capsys.readouterr().err
+
+
 def test_bench_trainer_json(capsys):
     pytest.importorskip("torch")
     assert main(["bench", "trainer", "--updates", "5", "--device", "cpu", "--json"]) == 0

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
+from crl2rt.runtime import scheduling
 from crl2rt.runtime.demo import run_demo
 
 pytest.importorskip("torch")
@@ -74,3 +76,15 @@ def test_faults_on_every_link_are_rejected_counted_and_survived(tmp_path):
         assert c["sent"] + c["duplicated"] == c["received"] + c["rejected"] + c["lost"], name
         assert c["lost"] >= inj.get("dropped", 0), name
         assert c["lost"] - inj.get("dropped", 0) <= max(20, c["sent"] // 50), name  # the tail
+
+
+@pytest.mark.skipif(not scheduling.can_realtime(), reason="SCHED_FIFO needs root or CAP_SYS_NICE")
+def test_rt_layout_runs_the_control_loop_pinned_under_fifo(tmp_path):
+    report = run_demo(2000, tmp_path / "rt", pacing="realtime", rt=True)
+    sched = report["scheduling"]
+    assert sched["plant"]["policy"] == sched["edge"]["policy"] == "fifo"
+    assert sched["edge"]["priority"] > sched["plant"]["priority"]
+    assert sched["plant"]["cpus"] == sched["edge"]["cpus"] and len(sched["plant"]["cpus"]) == 1
+    assert sched["cloud"]["policy"] == "other" and sched["cloud"]["nice"] > 0
+    if len(os.sched_getaffinity(0)) > 1:
+        assert not set(sched["cloud"]["cpus"]) & set(sched["plant"]["cpus"])

@@ -5,7 +5,9 @@
    the same run: the same closed loop in one process without sockets (the in-process runner,
    classical-only, so it measures the loop, not the trainer), as a ratio.
 2. realtime: ``seconds`` of 2000 Hz wall-clock pacing with the trainer running; the fraction
-   of steps whose ACTION missed its deadline, and overruns.
+   of steps whose ACTION missed its deadline, and overruns. Twice where the OS allows it: the
+   default layout (every role where the OS puts it), then the real-time layout
+   (``scheduling.rt_layout``: control loop pinned under SCHED_FIFO, the trainer elsewhere).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from crl2rt.config import load_config
-from crl2rt.runtime import runner
+from crl2rt.runtime import runner, scheduling
 from crl2rt.runtime.demo import run_demo
 
 TARGETS = {"lockstep_steps_per_s": 4000.0, "realtime_missed_fraction": 0.001}
@@ -32,8 +34,23 @@ def _hops(run_dir: Path) -> dict[str, Any]:
     return hops
 
 
+def _realtime(seconds: float, condition: str, rt: bool, tmp: Path, progress) -> dict[str, Any]:
+    run_dir = tmp / ("realtime-rt" if rt else "realtime")
+    steps = int(round(seconds / load_config(condition=condition).sim.dt))
+    r = run_demo(steps, run_dir, condition, pacing="realtime", progress=progress, rt=rt)
+    return {"layout": "rt" if rt else "default", "steps": r["steps"], "control_hz": r["control_hz"],
+            "missed_deadlines": r["missed_deadlines"],
+            "missed_fraction": r["missed_deadlines"] / max(1, r["steps"]),
+            "overruns": r["overruns"], "hops_us": _hops(run_dir), "updates": r["updates"],
+            "weights_installed": r["weights_installed"], "edge_total_us": r["latency_us"]["total"]}
+
+
 def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz",
-        progress=None) -> dict[str, Any]:
+        progress=None, layouts: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """``layouts``: realtime layouts to measure, of "default" and "rt" (default: both where the
+    OS allows SCHED_FIFO, else "default")."""
+    if layouts is None:
+        layouts = ("default", "rt") if scheduling.can_realtime() else ("default",)
     cfg = load_config(condition=condition)
     n = min(steps, 20_000)
     t0 = time.perf_counter()
@@ -43,10 +60,8 @@ def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz
         lock_dir = Path(tmp) / "lockstep"
         lock = run_demo(steps, lock_dir, condition, progress=progress)
         lock_hops = _hops(lock_dir)
-        rt_steps = int(round(seconds / cfg.sim.dt))
-        rt_dir = Path(tmp) / "realtime"
-        rt = run_demo(rt_steps, rt_dir, condition, pacing="realtime", progress=progress)
-        rt_hops = _hops(rt_dir)
+        realtime = [_realtime(seconds, condition, layout == "rt", Path(tmp), progress)
+                    for layout in layouts]
     return {
         "condition": condition,
         "lockstep_steps": lock["steps"], "lockstep_steps_per_s": lock["control_hz"],
@@ -54,12 +69,6 @@ def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz
         "lockstep_vs_in_process": lock["control_hz"] / in_process,
         "lockstep_hops_us": lock_hops, "lockstep_updates": lock["updates"],
         "lockstep_edge_total_us": lock["latency_us"]["total"],
-        "realtime_seconds": seconds, "realtime_steps": rt["steps"],
-        "realtime_control_hz": rt["control_hz"],
-        "realtime_missed_deadlines": rt["missed_deadlines"],
-        "realtime_missed_fraction": rt["missed_deadlines"] / max(1, rt["steps"]),
-        "realtime_overruns": rt["overruns"],
-        "realtime_hops_us": rt_hops, "realtime_updates": rt["updates"],
-        "realtime_weights_installed": rt["weights_installed"],
+        "realtime_seconds": seconds, "realtime": realtime,
         "targets": TARGETS,
     }

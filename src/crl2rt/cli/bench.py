@@ -93,7 +93,7 @@ def cmd_bench_trainer(args: argparse.Namespace) -> int:
 def cmd_bench_wire(args: argparse.Namespace) -> int:
     from crl2rt.bench import wire
 
-    report = wire.run(args.steps, args.seconds, args.condition)
+    report = wire.run(args.steps, args.seconds, args.condition, layouts=args.layouts)
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
@@ -105,10 +105,13 @@ def cmd_bench_wire(args: argparse.Namespace) -> int:
     for hop, lat in report["lockstep_hops_us"].items():
         print(f"  one-way {hop:<14} median {lat['median_us']:7.1f} µs  p99 {lat['p99_us']:8.1f} µs  "
               f"max {lat['max_us']:9.1f} µs")
-    print(f"realtime: {report['realtime_steps']} steps in {report['realtime_seconds']:g} s at "
-          f"{report['realtime_control_hz']:,.0f} Hz; missed deadlines "
-          f"{report['realtime_missed_deadlines']} ({100 * report['realtime_missed_fraction']:.3f} %, "
-          f"target <= {100 * t['realtime_missed_fraction']:g} %), overruns {report['realtime_overruns']}")
+    for rt in report["realtime"]:
+        print(f"realtime, {rt['layout']} layout: {rt['steps']} steps in {report['realtime_seconds']:g} s "
+              f"at {rt['control_hz']:,.0f} Hz; missed deadlines {rt['missed_deadlines']} "
+              f"({100 * rt['missed_fraction']:.3f} %, target <= {100 * t['realtime_missed_fraction']:g} %), "
+              f"overruns {rt['overruns']}, learner updates {rt['updates']}")
+    if len(report["realtime"]) == 1:
+        print("  (the rt layout needs SCHED_FIFO: root or CAP_SYS_NICE)")
     return 0
 
 
@@ -146,5 +149,8 @@ def add_parser(sub) -> None:
     bw.add_argument("--seconds", type=positive(float), default=60.0,
                     help="realtime pacing duration (default 60)")
     bw.add_argument("--condition", choices=CONDITIONS, default="load1-60hz")
+    bw.add_argument("--layouts", type=choices_list(("default", "rt")), default=None,
+                    help="realtime layouts to measure: default,rt (default: both where SCHED_FIFO "
+                    "is allowed, else default)")
     bw.add_argument("--json", action="store_true", help="print the report as JSON")
     bw.set_defaults(func=cmd_bench_wire)

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from crl2rt.cli import bench, run
+from crl2rt.cli import bench, experiment, run
 from crl2rt.cli.args import choices_list, overrides, positive
 from crl2rt.errors import Crl2rtError
 from crl2rt.paper import CONDITIONS, CONTROLLERS
@@ -66,7 +66,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 f"cost {cost:.4f} | updates {cloud.get('updates', 0)}" if cost is not None else
                 "starting", refresh=True)
         report = run_demo(args.steps, run_dir, args.condition, args.controller, args.pacing,
-                          args.set, progress, faults=args.faults)
+                          args.set, progress, faults=args.faults, rt=args.rt)
     plot_demo(run_dir)
     report["run_dir"] = str(run_dir)
     if args.json:
@@ -77,6 +77,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
           f"{report['weights_installed']} weight versions installed "
           f"(last v{report['final_weight_version']}), "
           f"{report['updates']} learner updates, {report['damage_events']} damage events")
+    if report["pacing"] == "realtime":
+        print(f"deadlines: {report['missed_deadlines']} missed of {report['steps']} "
+              f"({100 * report['missed_deadlines'] / max(1, report['steps']):.3f} %), "
+              f"{report['overruns']} overruns")
     by = report["cost_by_source"]
     print(f"cost: last quarter {report['cost_last_quarter']:.5f}; classical steps "
           f"{by['classical']:.5f}, actor steps " + (f"{by['actor']:.5f}" if by["actor"] else "none"))
@@ -138,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench.add_parser(sub)
     run.add_parser(sub)
+    experiment.add_parser(sub)
     demo = sub.add_parser("demo", help="loopback demo: plant, edge and cloud as processes on 127.0.0.1",
                           description="Start the three roles on this machine, run, report, stop.")
     demo.add_argument("--steps", type=positive(int), default=20_000,
@@ -148,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="classical controller (default pid)")
     demo.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
                       help="plant pacing (default lockstep)")
+    demo.add_argument("--rt", action="store_true",
+                      help="real-time layout: plant and edge pinned to the last CPU under SCHED_FIFO "
+                      "(edge above plant), the cloud on the others; needs root or CAP_SYS_NICE")
     demo.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                       help="override a config value on every role")
     demo.add_argument("--faults", default=None, metavar="SPEC",

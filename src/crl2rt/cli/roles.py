@@ -20,6 +20,7 @@ from pathlib import Path
 from crl2rt.cli.args import overrides, positive
 from crl2rt.errors import Crl2rtError
 from crl2rt.paper import CONDITIONS, CONTROLLERS
+from crl2rt.runtime import scheduling
 
 log = logging.getLogger("crl2rt")
 
@@ -57,6 +58,8 @@ def _parser(role: str, peers: list[str], default_port: int) -> argparse.Argument
                    "corrupt=0.01 (names: loss dup reorder corrupt truncate oversize delay_ms "
                    "jitter_ms reorder_ms)")
     p.add_argument("--fault-seed", type=int, default=0, help="seed of the fault injection")
+    p.add_argument("--cpus", type=scheduling.cpu_list, default=None, metavar="LIST",
+                   help="pin the process to these CPUs, e.g. 1 or 0,2-3 (Linux; default: any)")
     p.add_argument("--report", type=Path, default=None, help="write the final JSON report here")
     p.add_argument("--status", action="store_true", help="JSON status lines on stdout, 1/s")
     p.add_argument("--log-level", default="WARNING", help="logging level (default WARNING)")
@@ -88,7 +91,11 @@ def _run(role: str, args: argparse.Namespace, make) -> int:
 
         faults = FaultSpec.parse(args.faults) if args.faults else None
         net = Peers(role, cfg.hash(), args.bind, peers, key, faults, args.fault_seed)
+        if args.cpus is not None:
+            scheduling.pin(args.cpus)
         worker = make(cfg, net)
+        if getattr(args, "rt_priority", None):
+            log.info("crl2rt-%s: %s", role, scheduling.realtime(args.rt_priority))
     except (Crl2rtError, OSError) as exc:
         print(f"crl2rt-{role}: error: {exc}", file=sys.stderr)
         return 2
@@ -108,7 +115,7 @@ def _run(role: str, args: argparse.Namespace, make) -> int:
             signal.signal(sig, signal.SIG_IGN)        # the report, the log or the checkpoint
         time.sleep(0.05)  # let the peers' last datagrams land, then count them
         net.drain()
-        report = worker.report()
+        report = {**worker.report(), "scheduling": scheduling.describe()}
         net.close()
         if args.report:
             args.report.parent.mkdir(parents=True, exist_ok=True)
@@ -131,7 +138,11 @@ def plant_main(argv: list[str] | None = None) -> int:
                    help="lockstep: re-send the SENSOR after this long without an ACTION (default 2)")
     p.add_argument("--spin-us", type=float, default=0.0,
                    help="realtime: busy-wait this many µs before each tick instead of sleeping")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run the loop under Linux SCHED_FIFO at priority N (1-99) with memory "
+                   "locked: deadlines held on a busy host (needs root or CAP_SYS_NICE)")
     args = p.parse_args(argv)
+    scheduling.fine_timers()
 
     def make(cfg, net):
         from crl2rt.runtime.plant_role import PlantRole
@@ -152,7 +163,11 @@ def edge_main(argv: list[str] | None = None) -> int:
                    help="cloud silent this long: classical only until heard again (default 40)")
     p.add_argument("--spin", action="store_true",
                    help="busy-poll the socket instead of sleeping: lowest latency, one core fully used")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run the loop under Linux SCHED_FIFO at priority N (1-99) with memory "
+                   "locked: deadlines held on a busy host (needs root or CAP_SYS_NICE)")
     args = p.parse_args(argv)
+    scheduling.fine_timers()
     if args.no_cloud:
         args.cloud = None
         args.classical_only = True
@@ -189,10 +204,7 @@ def cloud_main(argv: list[str] | None = None) -> int:
                    help="idle: run only when the CPU has nothing else to do (Linux SCHED_IDLE; "
                    "starves on a busy host); default normal")
     args = p.parse_args(argv)
-    if args.nice and hasattr(os, "nice"):
-        os.nice(args.nice)
-    if args.sched == "idle" and hasattr(os, "SCHED_IDLE"):
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    scheduling.background(args.nice, args.sched == "idle")
     if args.chunk_size > 1380:
         p.error(f"--chunk-size {args.chunk_size} does not fit one datagram; at most 1380")
 

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from crl2rt.errors import Crl2rtError
+from crl2rt.runtime import scheduling
 
 LINKS = (("plant", "edge"), ("edge", "plant"), ("edge", "cloud"), ("cloud", "edge"))
 
@@ -95,7 +96,15 @@ def _wait_for(roles: list[Role], sel, until, timeout: float, what: str) -> None:
 def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controller: str = "pid",
              pacing: str = "lockstep", sets: list[str] | None = None, progress=None,
              edge_args: tuple[str, ...] = (), plant_args: tuple[str, ...] = (),
-             faults: str | None = None) -> dict[str, Any]:
+             cloud_args: tuple[str, ...] = (), faults: str | None = None,
+             rt: bool = False) -> dict[str, Any]:
+    if rt:  # the real-time layout (scheduling.rt_layout) ahead of any caller-given arguments
+        if not scheduling.can_realtime():
+            raise DemoError("--rt needs SCHED_FIFO: run as root or give python CAP_SYS_NICE "
+                            "(setcap cap_sys_nice+ep on the interpreter), or drop --rt")
+        layout = scheduling.rt_layout()
+        plant_args, edge_args = (*layout["plant"], *plant_args), (*layout["edge"], *edge_args)
+        cloud_args = (*layout["cloud"], *cloud_args)
     run_dir.mkdir(parents=True, exist_ok=True)
     p_plant, p_edge, p_cloud = free_ports(3)
     addr = {"plant": f"127.0.0.1:{p_plant}", "edge": f"127.0.0.1:{p_edge}",
@@ -117,7 +126,8 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
 
     started = time.monotonic()
     try:
-        cloud = start("cloud", ["--edge", addr["edge"], "--checkpoint", str(run_dir / "learner.pt")])
+        cloud = start("cloud", ["--edge", addr["edge"], "--checkpoint", str(run_dir / "learner.pt"),
+                                *cloud_args])
         _wait_for(roles, sel, lambda: bool(cloud.status), 120, "waiting for the cloud to start")
         edge = start("edge", ["--plant", addr["plant"], "--cloud", addr["cloud"], "--controller",
                               controller, "--log", str(run_dir / "edge_steps.npz"), *edge_args])
@@ -183,5 +193,6 @@ def build_report(run_dir: Path) -> dict[str, Any]:
         "updates": reports["cloud"]["updates"], "dropped_updates": reports["cloud"]["dropped_updates"],
         "updates_per_step": reports["cloud"]["updates"] / max(1, reports["plant"]["steps"]),
         "latency_us": edge["latency"], "links": links,
+        "scheduling": {r: reports[r].get("scheduling", {}) for r in reports},
         "versions_seen": sorted({int(v) for v in np.unique(version)}) if n else [],
     }

@@ -2,10 +2,12 @@
 
 lockstep: one step per ACTION. SENSOR k goes out; when ACTION k arrives the plant integrates
 one dt and sends SENSOR k+1. A SENSOR is re-sent if no ACTION comes within ``resend_s``.
-realtime: a 2000 Hz wall clock. At each tick the plant integrates with the newest action
-(zero-order hold) and sends the next SENSOR; an ACTION for step k that has not arrived by the
-tick that ends step k is a missed deadline; a tick that starts late is an overrun. The edge
-silent for ``watchdog_s``: the held action decays to zero torque (the safe action).
+realtime: a 2000 Hz wall clock. The ACTION for step k must arrive before the tick that ends
+step k; the plant integrates step k as soon as it does (the physics is the same, the 40 µs
+integration leaves the critical path) and sends SENSOR k+1 on the tick. An ACTION not in by
+then is a missed deadline: the plant integrates with the held action (zero-order hold), or zero
+torque (the safe action) if the edge has been silent for ``watchdog_s``. A tick that starts
+more than a period late is an overrun.
 A damage event (|E| > 90°) is the edge's to detect: its ACTION then carries the reset flag and
 the plant restarts from rest for the next step (a new single life).
 """
@@ -124,6 +126,7 @@ class PlantRole:
         last_status = now
         period = self.cfg.sim.dt
         next_tick = now + period
+        integrated = False  # realtime: step k already integrated, its SENSOR due at the tick
         while not stop() and not self.done and not peers.links["edge"].said_bye:
             now = clock()
             if self.pacing == "lockstep":
@@ -137,17 +140,22 @@ class PlantRole:
                 peers.wait(self.resend_s / 4, clock())
             else:
                 self._take_actions(now)
+                if not integrated and self._action_step == self.k:
+                    self._integrate()  # step k's interval, computed ahead of the tick that ends it
+                    integrated = True
+                    now = clock()
                 if now < next_tick:
                     if next_tick - now > self.spin_s:  # sleep, but wake early and spin the rest
                         peers.wait(next_tick - now - self.spin_s, now)
                     continue
-                if self._action_step != self.k:
+                if not integrated:  # no ACTION for step k: the held action, or zero if silent
                     self.counters.missed_deadlines += 1
-                if now - peers.links["edge"].last_heard > self.watchdog_s:
-                    self.action[:] = 0.0
-                    self.counters.watchdog_zero += 1
-                self._integrate()
+                    if now - peers.links["edge"].last_heard > self.watchdog_s:
+                        self.action[:] = 0.0
+                        self.counters.watchdog_zero += 1
+                    self._integrate()
                 self._send_sensor(clock())
+                integrated = False
                 next_tick += period
                 if clock() > next_tick + period:  # more than a whole step late: resynchronise
                     self.counters.overruns += 1

@@ -1,0 +1,71 @@
+"""The plant role in realtime pacing against a scripted edge, through the in-memory network and
+a manual clock: deadlines met and missed are counted exactly, the held action is applied."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crl2rt.config import load_config
+from crl2rt.plant.simulator import Plant
+from crl2rt.protocol import messages
+from crl2rt.protocol.wire import MsgType
+from crl2rt.runtime.peers import Peers
+from crl2rt.runtime.plant_role import PlantRole
+
+from .memlink import MemoryNetwork
+
+PLANT, EDGE = ("10.0.0.1", 9100), ("10.0.0.2", 9101)
+TICK_US = 20  # the manual clock advances this much on every reading
+
+
+def _run(steps: int, answer_after_us) -> tuple[PlantRole, list[np.ndarray]]:
+    """``answer_after_us(k)``: µs after SENSOR k the edge answers, or None for never."""
+    cfg = load_config(condition="load1-60hz")
+    net = MemoryNetwork()
+    plant_peers = Peers("plant", cfg.hash(), PLANT, {"edge": EDGE}, endpoint=net.endpoint(PLANT))
+    edge = Peers("edge", cfg.hash(), EDGE, {"plant": PLANT}, endpoint=net.endpoint(EDGE))
+    role = PlantRole(cfg, plant_peers, "realtime", steps)
+    t = [0.0]
+    due: list[tuple[float, int]] = []
+    actions = []
+
+    def clock() -> float:  # every reading moves time on and lets the scripted edge act
+        t[0] += TICK_US * 1e-6
+        for _link, header, payload in edge.poll(t[0]):
+            if header.msg_type == MsgType.SENSOR:
+                k = messages.decode_sensor(payload)[0]
+                delay = answer_after_us(k)
+                if delay is not None:
+                    due.append((t[0] + delay * 1e-6, k))
+        for when, k in [d for d in due if d[0] <= t[0]]:
+            due.remove((when, k))
+            a = np.full(4, 0.01 * (k % 7))
+            actions.append(a)
+            edge.send("plant", MsgType.ACTION, messages.encode_action(k, 1, 2, 0, a), t[0])
+        return t[0]
+
+    edge.say_hello(0.0)
+    role.run(clock, lambda: False)
+    return role, actions
+
+
+def test_every_deadline_met_when_the_edge_answers_in_time():
+    role, _ = _run(200, lambda k: 100)
+    assert role.counters.steps == 200
+    assert role.counters.missed_deadlines == 0 and role.counters.stale_actions == 0
+
+
+def test_late_and_missing_actions_are_missed_deadlines_and_the_held_action_applies():
+    late, missing = {10, 50, 51}, {20, 90}
+    role, _ = _run(120, lambda k: None if k in missing else 700 if k in late else 100)
+    assert role.counters.missed_deadlines == len(late) + len(missing)
+    assert role.counters.stale_actions == len(late)  # they came, after their tick
+    # the same physics as a plant fed action k-1 (held) on the missed steps
+    cfg = load_config(condition="load1-60hz")
+    ref = Plant(cfg)
+    held = np.zeros(4)
+    for k in range(120):
+        if k not in late | missing:
+            held = np.full(4, 0.01 * (k % 7))
+        ref.step(held)
+    np.testing.assert_allclose(role.plant.phi, ref.phi, atol=1e-12)
