@@ -19,7 +19,7 @@ fi
 echo "setting up .venv (log: $log) ..." >&2
 extras="dev"
 if python -c "import torch" 2>/dev/null || python -m pip install -q "torch==2.13.0" >"$log" 2>&1; then
-  extras="cloud,dev"
+  extras="cloud,rl,ray,dev"
 else
   echo "warning: torch==2.13.0 could not be installed; continuing without the cloud extra" >&2
 fi

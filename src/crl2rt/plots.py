@@ -92,3 +92,25 @@ def plot_demo(run_dir: str | Path) -> Path:
     fig.tight_layout()
     fig.savefig(run_dir / "latency.png", dpi=110)
     return run_dir
+
+
+def plot_soak(rows: list[dict], path: str | Path, title: str = "") -> Path:
+    """Per soak interval: the edge's slowest step, missed deadlines, each role's memory."""
+    t = np.array([r["t_s"] for r in rows]) / 60
+    fig = Figure(figsize=(10, 7.5))
+    ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
+    ax1.plot(t, [r["edge_max_us"] for r in rows], marker=".", lw=1)
+    ax1.set_ylabel("edge slowest step (µs)")
+    ax2.bar(t, [r["missed"] for r in rows], width=(t[1] - t[0]) * 0.8 if len(t) > 1 else 0.1)
+    ax2.set_ylabel("missed deadlines")
+    for role in ("plant", "edge", "cloud"):
+        ax3.plot(t, [(r[f"rss_kb_{role}"] or np.nan) / 1024 for r in rows], label=role)
+    ax3.set_ylabel("resident memory (MiB)")
+    ax3.set_xlabel("minutes")
+    ax3.legend(fontsize=8)
+    for ax in (ax1, ax2, ax3):
+        ax.grid(alpha=0.3)
+    fig.suptitle(title or "soak")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return Path(path)

@@ -26,6 +26,10 @@ def test_three_processes_run_lockstep_and_the_counters_reconcile(tmp_path):
         assert 0 <= c["lost"] <= max(20, c["sent"] // 50), name  # only a tail after shutdown
     assert report["links"]["plant->edge"]["received"] >= 5000
     assert report["damage_events"] == 0
+    rows = report["transitions"]
+    assert rows["reconciled"] and rows["made"] in (5000, 5001)  # the reading after the last step
+    assert rows["trained_on"] == rows["received"]
+    assert rows["not_received"] <= 2 * 4  # at most the batches in flight at shutdown
     saved = json.loads((tmp_path / "demo" / "report.json").read_text())
     assert saved["steps"] == 5000 and (tmp_path / "demo" / "edge_steps.npz").exists()
     for key in ("steps", "control_hz", "weights_installed", "cost_last_quarter"):
@@ -76,6 +80,8 @@ def test_faults_on_every_link_are_rejected_counted_and_survived(tmp_path):
         assert c["sent"] + c["duplicated"] == c["received"] + c["rejected"] + c["lost"], name
         assert c["lost"] >= inj.get("dropped", 0), name
         assert c["lost"] - inj.get("dropped", 0) <= max(20, c["sent"] // 50), name  # the tail
+    rows = report["transitions"]
+    assert rows["reconciled"] and rows["made"] in (3000, 3001) and rows["not_received"] > 0  # lossy
 
 
 @pytest.mark.skipif(not scheduling.can_realtime(), reason="SCHED_FIFO needs root or CAP_SYS_NICE")

@@ -83,3 +83,47 @@ def test_replayed_datagrams_are_rejected():
         edge.endpoint.net.queues[EDGE].append((frame, CLOUD))
     _drain(edge, 1.0)
     assert edge.links["cloud"].rx.rejected["duplicate"] == 2
+
+
+KEY = b"k" * 32
+
+
+def _keyed_pair(net):
+    edge = Peers("edge", "h1", EDGE, {"cloud": CLOUD}, KEY, endpoint=net.endpoint(EDGE))
+    cloud = Peers("cloud", "h1", CLOUD, {"edge": EDGE}, KEY, endpoint=net.endpoint(CLOUD))
+    return edge, cloud
+
+
+def test_a_restarted_peer_starts_a_new_session_and_is_heard():
+    net = MemoryNetwork()
+    edge, cloud = _keyed_pair(net)
+    cloud.say_hello(0.0)
+    _drain(edge, 0.0)
+    for i in range(5):
+        cloud.send("edge", MsgType.HEARTBEAT, messages.encode_cold({}), 0.1 + i)
+    _drain(edge, 6.0)
+    restarted = Peers("cloud", "h1", CLOUD, {"edge": EDGE}, KEY, endpoint=net.endpoint(CLOUD))
+    restarted.say_hello(7.0)  # numbered from 1 again, with a new session nonce
+    restarted.send("edge", MsgType.HEARTBEAT, messages.encode_cold({}), 7.1)
+    got = [h.msg_type for _l, h, _p in edge.poll(7.2)]
+    rx = edge.links["cloud"].rx
+    assert rx.sessions == 1 and got == [MsgType.HEARTBEAT] and not rx.rejected
+
+
+def test_a_replayed_first_hello_cannot_reopen_the_window_to_replays():
+    net = MemoryNetwork()
+    edge, cloud = _keyed_pair(net)
+    cloud.say_hello(0.0)
+    recorded = list(net.queues[EDGE])  # an attacker records the HELLO ...
+    _drain(edge, 0.0)
+    cloud.send("edge", MsgType.HEARTBEAT, messages.encode_cold({}), 0.5)
+    recorded += list(net.queues[EDGE])  # ... and a heartbeat
+    _drain(edge, 0.5)
+    for i in range(3):
+        cloud.send("edge", MsgType.HEARTBEAT, messages.encode_cold({}), 1.0 + i)
+    _drain(edge, 4.0)
+    net.queues[EDGE].extend(recorded)  # then replays both
+    assert _drain(edge, 5.0) == []
+    rx = edge.links["cloud"].rx
+    assert rx.sessions == 0
+    assert rx.rejected == {"replayed_hello": 1, "duplicate": 1}

@@ -65,8 +65,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 f"weights v{edge.get('weight_version', 0)} | "
                 f"cost {cost:.4f} | updates {cloud.get('updates', 0)}" if cost is not None else
                 "starting", refresh=True)
-        report = run_demo(args.steps, run_dir, args.condition, args.controller, args.pacing,
-                          args.set, progress, faults=args.faults, rt=args.rt)
+        if args.netns:
+            from crl2rt.runtime.netns import run_netns_demo
+
+            loss, delay = args.netem
+            report = run_netns_demo(args.steps, run_dir, loss, delay, args.condition, progress)
+        else:
+            report = run_demo(args.steps, run_dir, args.condition, args.controller, args.pacing,
+                              args.set, progress, faults=args.faults, rt=args.rt)
     plot_demo(run_dir)
     report["run_dir"] = str(run_dir)
     if args.json:
@@ -77,6 +83,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
           f"{report['weights_installed']} weight versions installed "
           f"(last v{report['final_weight_version']}), "
           f"{report['updates']} learner updates, {report['damage_events']} damage events")
+    if "netns" in report:
+        n = report["netns"]
+        print(f"namespaces: {', '.join(n['namespaces'])}; loss {n['loss']:g}, delay {n['delay_ms']:g} ms "
+              f"applied by {n['impairment']}")
     if report["pacing"] == "realtime":
         print(f"deadlines: {report['missed_deadlines']} missed of {report['steps']} "
               f"({100 * report['missed_deadlines'] / max(1, report['steps']):.3f} %), "
@@ -95,8 +105,63 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"{'link':<14} {'sent':>8} {'received':>9} {'rejected':>9} {'lost':>6}")
     for name, c in report["links"].items():
         print(f"{name:<14} {c['sent']:8d} {c['received']:9d} {c['rejected']:9d} {c['lost']:6d}")
+    t = report["transitions"]
+    print(f"transitions: {t['made']} made = {t['sent']} sent + {t['unsent']} unsent; "
+          f"{t['received']} received, {t['not_received']} lost or rejected on the way, "
+          f"{t['trained_on']} trained on: " + ("reconciled" if t["reconciled"] else "NOT reconciled"))
     print(f"run directory: {run_dir} (report.json, edge_steps.npz, cost.png, latency.png, logs)")
     return 0
+
+
+def _netem(text: str) -> tuple[float, float]:
+    try:
+        loss, delay = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LOSS,DELAY_MS e.g. 0.05,1, got {text!r}") from None
+    if not (0 <= loss < 1 and delay >= 0):
+        raise argparse.ArgumentTypeError(f"loss must be in [0, 1) and delay >= 0, got {text!r}")
+    return loss, delay
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    from datetime import datetime
+
+    from tqdm import tqdm
+
+    from crl2rt.plots import plot_soak
+    from crl2rt.runtime.soak import run_soak
+
+    out = args.out or Path("runs") / datetime.now().strftime("soak-%Y%m%d-%H%M%S")
+    total = int(round(args.minutes * 60 * 2000))
+    with tqdm(total=total, desc="soak", unit="step", disable=args.json or args.quiet,
+              file=sys.stderr) as bar:
+        def progress(statuses: dict, rec) -> None:
+            bar.n = statuses.get("plant", {}).get("steps", 0)
+            last = rec.intervals[-1] if rec.intervals else None
+            if last is not None:
+                bar.set_postfix_str(f"interval {len(rec.intervals)}: edge max {last.edge_max_us:.0f} µs, "
+                                    f"missed {last.missed}", refresh=True)
+        result = run_soak(args.minutes, out, args.interval_s, args.rt, args.condition, progress)
+    plot_soak(result["intervals"], out / "soak.png",
+              f"soak {args.minutes:g} min, {result['layout']} layout, {args.condition}")
+    v = result["verdict"]
+    if args.json:
+        print(json.dumps(result, indent=2))
+    elif v["intervals"] < 3:
+        print(f"soak: only {v['intervals']} intervals; run longer or shorten --interval-s")
+    else:
+        growth = ", ".join(f"{r} {100 * g:+.1f} %" for r, g in v["memory_growth"].items())
+        print(f"soak {args.minutes:g} min ({result['layout']} layout): {v['steps']} steps, "
+              f"{v['missed_deadlines']} missed deadlines ({100 * v['missed_fraction']:.3f} %), "
+              f"{v['overruns']} overruns\n"
+              f"memory growth after the first interval: {growth} (limit +5 %): "
+              f"{'ok' if v['memory_ok'] else 'GROWING'}\n"
+              f"edge slowest step per {args.interval_s:g} s: median "
+              f"{v['edge_max_us_first_third_median']:.0f} µs "
+              f"over the first third, {v['edge_max_us_last_third_median']:.0f} µs over the last: "
+              f"{v['latency_drift']:.2f}x (limit 1.5x): {'ok' if v['latency_ok'] else 'DRIFTING'}\n"
+              f"written: {out}/soak.json, soak.png, the demo's logs")
+    return 0 if v["ok"] else 1
 
 
 def cmd_fuzz(args: argparse.Namespace) -> int:
@@ -153,6 +218,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="classical controller (default pid)")
     demo.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
                       help="plant pacing (default lockstep)")
+    demo.add_argument("--netns", action="store_true",
+                      help="three hosts for real: each role in its own network namespace, veth links "
+                      "between them, HMAC on (root and iproute2; lockstep)")
+    demo.add_argument("--netem", type=_netem, default=(0.0, 0.0), metavar="LOSS,DELAY_MS",
+                      help="with --netns: loss fraction and delay on every link, e.g. 0.05,1 "
+                      "(tc netem; the roles' fault injection where the kernel has no netem)")
     demo.add_argument("--rt", action="store_true",
                       help="real-time layout: plant and edge pinned to the last CPU under SCHED_FIFO "
                       "(edge above plant), the cloud on the others; needs root or CAP_SYS_NICE")
@@ -164,6 +235,17 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--json", action="store_true", help="print the report as JSON")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=cmd_demo)
+    sk = sub.add_parser("soak", help="the realtime loop for N minutes: memory and latency drift")
+    sk.add_argument("--minutes", type=positive(float), default=30.0, help="duration (default 30)")
+    sk.add_argument("--interval-s", type=positive(float), default=10.0,
+                    help="seconds per recorded interval (default 10)")
+    sk.add_argument("--rt", action="store_true",
+                    help="the real-time layout (SCHED_FIFO, pinned; root or CAP_SYS_NICE)")
+    sk.add_argument("--condition", choices=CONDITIONS, default="load1-60hz")
+    sk.add_argument("--out", type=Path, default=None, help="default runs/soak-<time>")
+    sk.add_argument("--json", action="store_true", help="print the result as JSON")
+    sk.add_argument("--quiet", action="store_true", help="no progress bar")
+    sk.set_defaults(func=cmd_soak)
     fz = sub.add_parser("fuzz", help="hostile datagrams at live roles: they must survive and count")
     fz.add_argument("--roles", type=choices_list(("edge", "plant", "cloud")),
                     default=["edge", "plant", "cloud"], help="comma-separated (default all three)")

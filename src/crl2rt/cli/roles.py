@@ -100,9 +100,12 @@ def _run(role: str, args: argparse.Namespace, make) -> int:
         print(f"crl2rt-{role}: error: {exc}", file=sys.stderr)
         return 2
 
+    seq = [0]
+
     def status(s: dict) -> None:
         if args.status:
-            print(json.dumps(s), flush=True)
+            seq[0] += 1
+            print(json.dumps({**s, "status_seq": seq[0], "rss_kb": scheduling.rss_kb()}), flush=True)
 
     code = 0
     try:
@@ -161,6 +164,9 @@ def edge_main(argv: list[str] | None = None) -> int:
     p.add_argument("--log", type=Path, default=None, help="write per-step cost/source/version (.npz)")
     p.add_argument("--cloud-timeout-ms", type=positive(float), default=40.0,
                    help="cloud silent this long: classical only until heard again (default 40)")
+    p.add_argument("--weights-max-age-s", type=float, default=10.0,
+                   help="installed weights older than this with none newer in: classical only "
+                   "until fresh ones arrive (default 10; 0 = off)")
     p.add_argument("--spin", action="store_true",
                    help="busy-poll the socket instead of sleeping: lowest latency, one core fully used")
     p.add_argument("--rt-priority", type=int, default=None, metavar="N",
@@ -177,7 +183,8 @@ def edge_main(argv: list[str] | None = None) -> int:
             from crl2rt.runtime.edge_role import EdgeRole
 
             self.role = EdgeRole(cfg, net, args.controller, args.classical_only,
-                                 cloud_timeout_s=args.cloud_timeout_ms * 1e-3, spin=args.spin)
+                                 cloud_timeout_s=args.cloud_timeout_ms * 1e-3, spin=args.spin,
+                                 weights_max_age_s=args.weights_max_age_s)
             self.run, self.report = self.role.run, self.role.report
 
         def finish(self):

@@ -22,6 +22,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         cfg = cfg.replace(seed=args.seed)
     if args.steps_per_update is not None:
         cfg = cfg.replace(**{"runner.updates_per_step": 1.0 / args.steps_per_update})
+    if args.faults:
+        return _run_over_faults(cfg, args)
     learner = None
     if not args.classical_only:
         from crl2rt.cloud.learner import Learner
@@ -75,6 +77,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_over_faults(cfg, args: argparse.Namespace) -> int:
+    from crl2rt.protocol.faults import FaultSpec
+    from crl2rt.runtime.wire_runner import run_over_faults
+
+    spec = FaultSpec.parse(args.faults)
+    if not args.quiet and not args.json:
+        print(f"over a simulated wire with faults {args.faults} ...", file=sys.stderr)
+    r = run_over_faults(cfg, args.controller, args.steps, spec, args.fault_seed,
+                        classical_only=args.classical_only)
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    mode = "classical only" if args.classical_only else "CRL2RT"
+    print(f"{args.condition} {args.controller} {mode} over faults ({args.faults}): {args.steps} steps, "
+          f"last-quarter cost {r['cost_last_quarter']:.5f}, damage events {r['damage_events']}, "
+          f"updates {r['updates']}, weights installed {r['weights_installed']}")
+    for name, c in r["links"].items():
+        print(f"  {name:<12} sent {c['sent']:7d} received {c['received']:7d} rejected "
+              f"{c['rejected']:6d} lost {c['lost']:6d}  {c['rejected_by_reason']}")
+    return 0
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="one condition x controller in process (classical or CRL2RT)",
                        description="Run the plant, the edge node and (unless --classical-only) "
@@ -99,6 +123,10 @@ def add_parser(sub) -> None:
                    help="write steps.npz, summary.json, cost.png and learner.pt here")
     p.add_argument("--baseline", metavar="DIR", default=None,
                    help="a classical-only run's --out directory, drawn in cost.png for comparison")
+    p.add_argument("--faults", default=None, metavar="SPEC",
+                   help="run over a simulated wire with these faults on every link, e.g. "
+                   "loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01 (runtime/wire_runner.py)")
+    p.add_argument("--fault-seed", type=int, default=0, help="seed of the fault injection")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)

@@ -1,12 +1,16 @@
 """The handshake: each side announces protocol version, role and config hash; both must agree.
 
-A role sends HELLO {protocol, role, config_hash, name} to each peer until it receives the
-peer's HELLO or HELLO_ACK; on receiving a HELLO it answers HELLO_ACK with its own fields.
+A role sends HELLO {protocol, role, config_hash, name, session} to each peer until it receives
+the peer's HELLO or HELLO_ACK; on receiving a HELLO it answers HELLO_ACK with its own fields.
+``session`` is a random 63-bit nonce drawn once per process: a HELLO numbered 1 with a nonce
+the receiver has not seen is a restarted peer, one with a seen nonce a replay.
 ``check`` raises ``HandshakeError`` naming what differs, which both sides print before
 exiting: a version or config mismatch is never silently ignored.
 """
 
 from __future__ import annotations
+
+import secrets
 
 from crl2rt.errors import HandshakeError
 from crl2rt.protocol import wire
@@ -14,8 +18,17 @@ from crl2rt.protocol import wire
 ROLES = ("plant", "edge", "cloud")
 
 
-def hello(role: str, config_hash: str, name: str = "") -> dict:
-    return {"protocol": wire.VERSION, "role": role, "config_hash": config_hash, "name": name}
+def hello(role: str, config_hash: str, name: str = "", session: int | None = None) -> dict:
+    if session is None:
+        session = secrets.randbits(63)
+    return {"protocol": wire.VERSION, "role": role, "config_hash": config_hash, "name": name,
+            "session": session}
+
+
+def session_of(fields: dict) -> int | None:
+    """The HELLO's session nonce, or None if it has none of the right type."""
+    s = fields.get("session")
+    return s if isinstance(s, int) and not isinstance(s, bool) else None
 
 
 def check(fields: dict, expected_role: str, config_hash: str) -> None:

@@ -8,9 +8,11 @@ timestamp is no older than that against the newest accepted (``stale``). Every d
 offered is counted once: accepted, or rejected under exactly one reason; skipped sequence
 numbers are ``lost`` until they arrive late. So for a stream without duplication or
 corruption in transit, sent = received + rejected + lost once the sender's tail is counted.
-A HELLO numbered 1 on a running link means the peer restarted: its sequence state is
-forgotten (a new session; a replayed first HELLO can reset the window too, see
-docs/reliability.md).
+A HELLO numbered 1 on a running link may mean the peer restarted: ``accept`` lets it through
+as a ``restart_candidate`` and the handshake layer decides from the session nonce the HELLO
+carries (``confirm_restart`` for a nonce never seen on this link: the sequence state is
+forgotten; ``refuse_restart`` for a replayed one: counted ``replayed_hello``). With a key the
+nonce is authenticated, so a recorded HELLO cannot reset the window and re-open it to replays.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from crl2rt.errors import ProtocolError
 from crl2rt.protocol import wire
 
 MISSING_WINDOW = 4096  # skipped sequence numbers remembered per stream, to recognise late ones
+MAX_SESSIONS = 1024  # session nonces remembered per link
 
 
 class Sender:
@@ -52,8 +55,10 @@ class Receiver:
         self.rejected: Counter[str] = Counter()
         self.lost = 0  # sequence numbers skipped and not (yet) seen late
         self._missing: dict[int, set[int]] = {}
-        self.sessions = 0  # peer restarts seen (a HELLO numbered 1 on a running link)
+        self.sessions = 0  # peer restarts seen (a HELLO numbered 1 with a new session nonce)
         self.late_accepted = 0
+        self.restart_candidate = False  # the datagram just accepted is a HELLO numbered 1 anew
+        self.seen_sessions: set[int] = set()
 
     def accept(self, data: bytes | bytearray | memoryview) -> tuple[wire.Header, memoryview] | None:
         """The header and payload of a good, fresh datagram; None (counted) for any other."""
@@ -63,9 +68,11 @@ class Receiver:
             self.rejected[exc.reason] += 1
             return None
         t = header.msg_type
+        self.restart_candidate = False
         if t == wire.MsgType.HELLO and header.seq == 1 and self.highest.get(t, 0) > 0:
-            self.new_session()  # the peer restarted: its numbering starts again from 1
-            self.sessions += 1
+            self.restart_candidate = True  # a restart, or a replay: the nonce decides
+            self.received += 1
+            return header, payload
         last = self.highest.get(t, 0)
         if header.seq <= last:
             missing = self._missing.get(t)
@@ -100,6 +107,26 @@ class Receiver:
         self.highest.clear()
         self.newest_time.clear()
         self._missing.clear()
+
+    def note_session(self, nonce: int) -> bool:
+        """Record the session nonce of an accepted HELLO; False if it was seen before."""
+        if nonce in self.seen_sessions:
+            return False
+        if len(self.seen_sessions) >= MAX_SESSIONS:
+            self.seen_sessions.pop()
+        self.seen_sessions.add(nonce)
+        return True
+
+    def confirm_restart(self) -> None:
+        """The restart candidate carried a new nonce: a new session, numbered from its HELLO."""
+        self.new_session()
+        self.sessions += 1
+        self.highest[wire.MsgType.HELLO] = 1
+        self.restart_candidate = False
+
+    def refuse_restart(self, reason: str = "replayed_hello") -> None:
+        self.restart_candidate = False
+        self.reject(reason)
 
     def reject(self, reason: str) -> None:
         """Count a datagram that passed the framing but failed its message decoding."""

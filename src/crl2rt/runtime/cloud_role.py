@@ -49,6 +49,7 @@ class CloudRole:
         self.max_version_age_s = 2.0
         self.checkpoint, self.checkpoint_every_s = checkpoint, checkpoint_every_s
         self.checkpoints_written = 0
+        self._rows_at_start = 0
 
     def _on_transitions(self, link, payload) -> None:
         try:
@@ -92,6 +93,7 @@ class CloudRole:
     def run(self, clock: Callable[[], float], stop: Callable[[], bool], on_status=None) -> None:
         peers = self.peers
         last_status = last_beat = -math.inf
+        self._rows_at_start = self.learner.counters.rows  # after any --resume
         last_checkpoint = clock()
         while not stop() and not peers.links["edge"].said_bye:
             now = clock()
@@ -141,4 +143,6 @@ class CloudRole:
     def report(self) -> dict:
         c = self.learner.counters
         return {**self.status(), "segments": c.segments, "branches": dict(c.branches),
+                "trained_on": c.rows - self._rows_at_start,  # this process's rows (not a resumed
+                # checkpoint's), each observed by the learner into its replay
                 **self.peers.counters()}

@@ -46,10 +46,11 @@ def free_ports(n: int) -> list[int]:
 
 
 class Role:
-    def __init__(self, name: str, argv: list[str], run_dir: Path) -> None:
+    def __init__(self, name: str, argv: list[str], run_dir: Path, prefix: list[str] | None = None) -> None:
         self.name = name
         self.stderr = open(run_dir / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen([sys.executable, "-m", "crl2rt.cli.roles", name, *argv],
+        cmd = [*(prefix or []), sys.executable, "-m", "crl2rt.cli.roles", name, *argv]
+        self.proc = subprocess.Popen(cmd,
                                      stdout=subprocess.PIPE, stderr=self.stderr, text=True,
                                      bufsize=1, env={**os.environ, "PYTHONUNBUFFERED": "1"})
         self.status: dict[str, Any] = {}
@@ -97,7 +98,10 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
              pacing: str = "lockstep", sets: list[str] | None = None, progress=None,
              edge_args: tuple[str, ...] = (), plant_args: tuple[str, ...] = (),
              cloud_args: tuple[str, ...] = (), faults: str | None = None,
-             rt: bool = False) -> dict[str, Any]:
+             rt: bool = False, hosts: dict[str, tuple[list[str], str]] | None = None,
+             common_args: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``hosts``: per role, a command prefix and its HOST:PORT (e.g. ``ip netns exec`` in a
+    namespace), instead of free ports on 127.0.0.1; ``common_args`` go to every role."""
     if rt:  # the real-time layout (scheduling.rt_layout) ahead of any caller-given arguments
         if not scheduling.can_realtime():
             raise DemoError("--rt needs SCHED_FIFO: run as root or give python CAP_SYS_NICE "
@@ -106,10 +110,12 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
         plant_args, edge_args = (*layout["plant"], *plant_args), (*layout["edge"], *edge_args)
         cloud_args = (*layout["cloud"], *cloud_args)
     run_dir.mkdir(parents=True, exist_ok=True)
-    p_plant, p_edge, p_cloud = free_ports(3)
-    addr = {"plant": f"127.0.0.1:{p_plant}", "edge": f"127.0.0.1:{p_edge}",
-            "cloud": f"127.0.0.1:{p_cloud}"}
-    common = ["--condition", condition, "--status"]
+    if hosts is None:
+        addr = {r: f"127.0.0.1:{port}" for r, port in zip(("plant", "edge", "cloud"), free_ports(3),
+                                                           strict=True)}
+    else:
+        addr = {r: hosts[r][1] for r in ("plant", "edge", "cloud")}
+    common = ["--condition", condition, "--status", *common_args]
     if faults:
         common += ["--faults", faults]
     for s in sets or []:
@@ -119,7 +125,7 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
 
     def start(name: str, argv: list[str]) -> Role:
         role = Role(name, [*common, "--bind", addr[name], "--report", str(run_dir / f"{name}.json"),
-                           *argv], run_dir)
+                           *argv], run_dir, hosts[name][0] if hosts else None)
         sel.register(role.proc.stdout, selectors.EVENT_READ, role)
         roles.append(role)
         return role
@@ -174,6 +180,7 @@ def build_report(run_dir: Path) -> dict[str, Any]:
                                   "duplicated": injected.get("duplicated", 0),
                                   "injected": injected,
                                   "rejected_by_reason": recv["rejected_by_reason"]}
+    transitions = account_transitions(reports["edge"], reports["cloud"])
     log = np.load(run_dir / "edge_steps.npz")
     cost, source, version = log["cost"], log["source"], log["version"]
     n = len(cost)
@@ -192,7 +199,20 @@ def build_report(run_dir: Path) -> dict[str, Any]:
         "damage_events": edge["counters"]["damage"],
         "updates": reports["cloud"]["updates"], "dropped_updates": reports["cloud"]["dropped_updates"],
         "updates_per_step": reports["cloud"]["updates"] / max(1, reports["plant"]["steps"]),
-        "latency_us": edge["latency"], "links": links,
+        "latency_us": edge["latency"], "links": links, "transitions": transitions,
         "scheduling": {r: reports[r].get("scheduling", {}) for r in reports},
         "versions_seen": sorted({int(v) for v in np.unique(version)}) if n else [],
     }
+
+
+
+def account_transitions(edge: dict, cloud: dict) -> dict[str, Any]:
+    """Every transition row: made by the edge = sent + unsent (no cloud link yet); sent =
+    received by the cloud + not received (in TRANSITIONS datagrams lost or rejected: the link
+    counters give those by reason; a corrupted datagram's rows cannot be counted by the cloud,
+    so rows are split no further); received = trained on (observed by the learner's replay)."""
+    made, sent, unsent = edge["rows"]["made"], edge["transitions_sent"], edge["rows"]["unsent"]
+    received, trained = cloud["rows"], cloud["trained_on"]
+    return {"made": made, "sent": sent, "unsent": unsent, "received": received,
+            "not_received": sent - received, "trained_on": trained,
+            "reconciled": made == sent + unsent and received == trained and 0 <= received <= sent}

@@ -6,8 +6,10 @@ the cloud when full). Between steps: weight chunks from the cloud are reassemble
 to the node (validated there, installed in its next classical slot), and a HEARTBEAT carrying
 the installed version goes to the cloud every ``heartbeat_s``. All per-stage times go into the
 node's telemetry. The cloud (which heartbeats every 10 ms) silent for ``cloud_timeout_s``
-(40 ms, 80 control cycles, after it was first heard): classical only, said in the status and
-counted, until it is heard again. The plant needs no cloud to be controlled.
+(40 ms, 80 control cycles, after it was first heard), or the installed weights older than
+``weights_max_age_s`` (10 s) with no newer version in: classical only, said in the status and
+counted by reason, until the cloud is heard again and fresh weights are installed. The plant
+needs no cloud to be controlled.
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
 class EdgeRole:
     def __init__(self, cfg: Config, peers: Peers, controller: str | None = None,
                  classical_only: bool = False, log_steps: int = 2_000_000,
-                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 0.04, spin: bool = False) -> None:
+                 heartbeat_s: float = 0.1, cloud_timeout_s: float = 0.04, spin: bool = False,
+                 weights_max_age_s: float = 10.0) -> None:
         self.cfg, self.peers = cfg, peers
         self.spin = spin  # busy-poll the socket: lowest latency, one core fully used
         self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only,
@@ -51,6 +54,11 @@ class EdgeRole:
         self._started = False
         self.cloud_silent = False
         self.cloud_silent_events = 0
+        self.weights_max_age_s = weights_max_age_s
+        self.weights_stale = False
+        self.stale_weights_events = 0
+        self._installs_seen = 0
+        self._installed_at = -math.inf
         self.cloud_events: list[dict] = []
         self._heard_step = 0
         n = log_steps
@@ -58,6 +66,8 @@ class EdgeRole:
         self.log_version = np.zeros(n, np.int32)
         self.logged = 0
         self.transitions_sent = 0
+        self._interval_max_ns = 0
+        self.rows = {"made": 0, "unsent": 0}
         self.rejected_blobs: dict[str, int] = {}
         idx = self.node.telemetry.index
         self._st = {k: idx[k] for k in ("sensor_unpack", "action_pack", "send", "transition_pack",
@@ -78,7 +88,9 @@ class EdgeRole:
             self._started, self._reset_pending = True, False
         t1 = clock_ns()
         node = self.node
+        steps_before = node.counters.steps
         action = node.step(step, self.phi, now)
+        fresh = node.counters.steps != steps_before  # not a repeated or reordered reading
         row = node.transition
         damage = bool(row[tr.DAMAGE])
         t2 = clock_ns()
@@ -87,8 +99,9 @@ class EdgeRole:
         t3 = clock_ns()
         self.peers.send("plant", MsgType.ACTION, data, now)
         t4 = clock_ns()
-        if row[tr.STEP] == step:  # a fresh step (not a duplicate reading)
+        if fresh:  # a repeated SENSOR gets the last ACTION again, and no second row
             self._reset_pending = damage
+            self.rows["made"] += 1
             messages.pack_row(row, self.layout, self.batch[self.batched])
             self.batched += 1
             if self.batched == len(self.batch):
@@ -104,12 +117,16 @@ class EdgeRole:
         tel.record(st["send"], (t4 - t3) * 1e-9)
         tel.record(st["transition_pack"], (t5 - t4) * 1e-9)
         tel.record(st["total"], (t4 - t0) * 1e-9)
+        if t4 - t0 > self._interval_max_ns:
+            self._interval_max_ns = t4 - t0
 
     def _flush(self, now: float) -> None:
         if self.batched and "cloud" in self.peers.links and self.peers.links["cloud"].ready:
             self.peers.send("cloud", MsgType.TRANSITIONS,
                             messages.encode_transitions(self.batch[: self.batched]), now)
             self.transitions_sent += self.batched
+        else:
+            self.rows["unsent"] += self.batched  # no cloud (yet): counted, not silently gone
         self.batched = 0
 
     # -- between steps ----------------------------------------------------------------------
@@ -155,7 +172,8 @@ class EdgeRole:
                             {"weights_version": self.node.version}), now)
                 if on_status is not None and now - last_status >= 1.0:
                     last_status = now
-                    on_status(self.status())
+                    on_status({**self.status(), "total_max_us_interval": self._interval_max_ns / 1e3})
+                    self._interval_max_ns = 0  # the slowest step since the last status line
                 if not self.spin:
                     peers.wait(0.01, clock())
             self._flush(clock())
@@ -164,16 +182,24 @@ class EdgeRole:
     def _watch_cloud(self, now: float) -> None:
         cloud = self.peers.links["cloud"]
         silent = cloud.ready and now - cloud.last_heard > self.cloud_timeout_s
-        if silent != self.cloud_silent:
-            self.cloud_silent = silent
-            if silent:
-                self.cloud_silent_events += 1
-            # the control step of the change, and control steps since the cloud's last datagram
-            event = {"silent": silent, "step": self.node.counters.steps}
-            if silent:
-                event["steps_since_heard"] = self.node.counters.steps - self._heard_step
-            self.cloud_events.append(event)
-            self.node.force_classical(silent or self.classical_only)
+        node = self.node
+        if node.counters.installs != self._installs_seen:
+            self._installs_seen, self._installed_at = node.counters.installs, now
+        stale = (self.weights_max_age_s > 0 and node.version > 0
+                 and now - self._installed_at > self.weights_max_age_s)
+        if silent == self.cloud_silent and stale == self.weights_stale:
+            return
+        # the control step of the change, and control steps since the cloud's last datagram
+        event = {"silent": silent, "stale_weights": stale, "step": node.counters.steps}
+        if silent and not self.cloud_silent:
+            self.cloud_silent_events += 1
+            event["steps_since_heard"] = node.counters.steps - self._heard_step
+        if stale and not self.weights_stale:
+            self.stale_weights_events += 1
+            event["weights_age_s"] = now - self._installed_at
+        self.cloud_silent, self.weights_stale = silent, stale
+        self.cloud_events.append(event)
+        node.force_classical(silent or stale or self.classical_only)
 
     def status(self) -> dict:
         n = self.logged
@@ -181,6 +207,7 @@ class EdgeRole:
         cloud = self.peers.links.get("cloud")
         return {"role": "edge", "steps": self.node.counters.steps, "mode": self.node.mode,
                 "cloud_silent_events": self.cloud_silent_events,
+                "stale_weights_events": self.stale_weights_events, "weights_stale": self.weights_stale,
                 "plant_ready": self.peers.links["plant"].ready,
                 "cloud_ready": bool(cloud and cloud.ready),
                 "weight_version": self.node.version, "cloud_silent": self.cloud_silent,
@@ -191,7 +218,7 @@ class EdgeRole:
         tel = self.node.telemetry
         return {**self.status(), "edge": self.node.report(), "cloud_events": self.cloud_events,
                 "total_histogram": tel.histogram(tel.index["total"]),
-                "transitions_sent": self.transitions_sent,
+                "transitions_sent": self.transitions_sent, "rows": dict(self.rows),
                 "weights": {"superseded": self.reassembler.superseded,
                             "chunk_rejects": dict(self.reassembler.rejected),
                             "blob_rejects": self.rejected_blobs},

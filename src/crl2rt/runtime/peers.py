@@ -131,8 +131,17 @@ class Peers:
         try:
             fields = messages.decode_cold(payload)
         except ProtocolError as exc:
+            link.rx.restart_candidate = False
             link.rx.reject(exc.reason)
             return
+        session = handshake.session_of(fields)
+        if link.rx.restart_candidate:  # a HELLO numbered 1 on a running link
+            if session is None or not link.rx.note_session(session):
+                link.rx.refuse_restart()  # a replayed (or nonce-less) first HELLO: no reset
+                return
+            link.rx.confirm_restart()
+        elif session is not None:
+            link.rx.note_session(session)
         if header.msg_type == MsgType.HELLO:  # always answer, so a mismatch fails on both sides
             self.send(link.role, MsgType.HELLO_ACK, self._hello, now)
         try:

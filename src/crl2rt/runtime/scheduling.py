@@ -137,3 +137,12 @@ def describe() -> dict:
     return {"policy": names.get(os.sched_getscheduler(0), "unknown"),
             "priority": os.sched_getparam(0).sched_priority, "nice": os.nice(0),
             "cpus": sorted(os.sched_getaffinity(0))}
+
+
+def rss_kb() -> int | None:
+    """This process's resident set size in KiB (Linux /proc), or None where unknown."""
+    try:
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+    return pages * os.sysconf("SC_PAGE_SIZE") // 1024

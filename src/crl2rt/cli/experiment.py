@@ -1,0 +1,109 @@
+"""``crl2rt experiment``: the paper's matrix in one command, with our numbers beside the paper's.
+
+6 conditions x {PID, APID, MRAC} x {alone, inside CRL2RT} x seeds, plus TD3 and SAC on the
+preset's conditions; cells in parallel (local pool or Ray), finished cells skipped on a re-run.
+Writes to ``--out``: results.json, results.csv, table11.md, table7.md, rl.md, fig-{pid,apid,
+mrac}.png, report.md (all of them together), and cells/<cell>/ (curve.npy, summary.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from crl2rt.cli.args import choices_list, positive
+from crl2rt.paper import CONDITIONS, CONTROLLERS
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds: expected e.g. 0 or 0,1,2, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"seeds: expected e.g. 0 or 0,1,2, got {text!r}")
+    return seeds
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from crl2rt.experiment import latency, tables
+    from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
+    from crl2rt.experiment.engine import run_matrix
+
+    rl = [] if args.rl == ["none"] else args.rl or list(RL_AGENTS)
+    cells = cells_for(args.preset, args.seeds, args.conditions, args.controllers, rl, args.steps)
+    out = Path(args.out or f"runs/experiment-{args.preset}")
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    print(f"crl2rt experiment: preset {args.preset} ({PRESETS[args.preset].about}); {len(cells)} "
+          f"cells into {out}", file=sys.stderr)
+    rows = run_matrix(cells, out, args.workers, args.ray, progress=not args.quiet)
+    matrix_s = time.perf_counter() - started
+    t11, records = tables.table11(rows)
+    rl_md = tables.rl_table(rows) if rl else ""
+    figs = tables.figures(rows, out / "cells", out)
+    t7 = ""
+    if not args.no_latency:
+        if not args.quiet:
+            print("measuring the per-stage latency (Table 7): in process, then over loopback",
+                  file=sys.stderr)
+        t7 = latency.table7(latency.measure(args.latency_steps))
+        (out / "table7.md").write_text(t7)
+    meta = {"preset": args.preset, "seeds": args.seeds, "cells": len(cells),
+            "matrix_wall_s": matrix_s, "total_wall_s": time.perf_counter() - started,
+            "workers": args.workers or os.cpu_count(), "engine": "ray" if args.ray else "local",
+            "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+            "table11": records}
+    tables.write_results(rows, out, meta)
+    (out / "table11.md").write_text(t11)
+    if rl_md:
+        (out / "rl.md").write_text(rl_md)
+    met = sum(r["target_met"] for r in records)
+    report = (f"# crl2rt experiment, preset {args.preset}\n\n{len(cells)} cells, seeds {args.seeds}, "
+              f"matrix {matrix_s / 60:.1f} min, total {meta['total_wall_s'] / 60:.1f} min on "
+              f"{meta['machine']}.\n\n## Table 11 analog (last-quarter cost)\n\n{t11}\n"
+              f"Targets met: {met} of {len(records)} cells.\n\n"
+              + (f"## Against off-the-shelf RL\n\n{rl_md}\n" if rl_md else "")
+              + (f"## Table 7 analog (per-stage time)\n\n{t7}\n" if t7 else "")
+              + "## Figures\n\n" + "".join(f"![{p.stem}]({p.name})\n" for p in figs))
+    (out / "report.md").write_text(report)
+    if args.json:
+        print(json.dumps({"meta": meta, "cells": rows}, indent=2))
+    else:
+        print(report)
+    return 0
+
+
+def add_parser(sub) -> None:
+    from crl2rt.experiment.cells import PRESETS, RL_AGENTS
+
+    ex = sub.add_parser("experiment", help="the paper's matrix: Table 11, Figs. 10-12, Table 7, TD3/SAC",
+                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ex.add_argument("--preset", choices=tuple(PRESETS), default="quick",
+                    help="; ".join(f"{k}: {p.about}" for k, p in PRESETS.items()) + " (default quick)")
+    ex.add_argument("--out", type=Path, default=None,
+                    help="output directory (default runs/experiment-PRESET)")
+    ex.add_argument("--seeds", type=_seeds, default=[0], help="comma-separated seeds (default 0)")
+    ex.add_argument("--conditions", type=choices_list(CONDITIONS), default=list(CONDITIONS),
+                    help="comma-separated subset of: " + ", ".join(CONDITIONS))
+    ex.add_argument("--controllers", type=choices_list(CONTROLLERS), default=list(CONTROLLERS),
+                    help="comma-separated subset of: " + ", ".join(CONTROLLERS))
+    ex.add_argument("--rl", type=choices_list((*RL_AGENTS, "none")), default=None,
+                    help="off-the-shelf agents: td3,sac (default) or none")
+    ex.add_argument("--steps", type=positive(int), default=None,
+                    help="control steps per cell instead of the preset's")
+    ex.add_argument("--workers", type=positive(int), default=None,
+                    help="local worker processes (default: one per CPU)")
+    ex.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run the cells on Ray: a cluster address, 'auto', or 'local' to start one here")
+    ex.add_argument("--no-latency", action="store_true", help="skip the Table 7 measurement")
+    ex.add_argument("--latency-steps", type=positive(int), default=20_000,
+                    help="steps of each Table 7 measurement (default 20000)")
+    ex.add_argument("--json", action="store_true", help="print results as JSON instead of the report")
+    ex.add_argument("--quiet", action="store_true", help="no progress bars")
+    ex.set_defaults(func=cmd_experiment)

@@ -1,0 +1,1 @@
+"""The paper's experiment matrix: cells, presets, engines, result tables and figures."""

@@ -1,0 +1,130 @@
+"""The matrix's outputs: results.json / results.csv, the Table 11 and Table 7 analogs (Markdown)
+and the Figs. 10-12 analogs (cost over training, one PNG per controller, six panels).
+
+Our numbers and the paper's sit side by side; the paper's figures come from ``crl2rt.paper``
+and are never used as results. Improvement is (classical - CRL2RT) / classical, the paper's
+sign convention (positive: CRL2RT better).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from crl2rt.experiment.cells import CURVE_BIN, load_curve
+from crl2rt.paper import CONDITIONS, CONTROLLERS, TABLE11
+
+COLUMNS = ("condition", "controller", "mode", "seed", "steps", "cost_last_quarter", "cost_mean",
+           "damage_events", "updates", "wall_s")
+
+
+def write_results(rows: list[dict[str, Any]], out_dir: str | Path, meta: dict[str, Any]) -> None:
+    out = Path(out_dir)
+    (out / "results.json").write_text(json.dumps({"meta": meta, "cells": rows}, indent=2) + "\n")
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _mean_by(rows, *keys) -> dict[tuple, dict[str, float]]:
+    """Seed-averaged last-quarter cost and summed damage per key."""
+    acc: dict[tuple, list] = defaultdict(list)
+    for r in rows:
+        acc[tuple(r[k] for k in keys)].append(r)
+    return {k: {"cost": float(np.mean([r["cost_last_quarter"] for r in v])),
+                "damage": int(sum(r["damage_events"] for r in v)), "seeds": len(v)}
+            for k, v in acc.items()}
+
+
+def table11(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
+    """Markdown of classical vs CRL2RT per (controller, condition), the paper beside it; and the
+    same as records (with ``target_met``: the issue's rule, paper's figure at 40/60 Hz, never
+    worse at 20 Hz)."""
+    by = _mean_by(rows, "controller", "condition", "mode")
+    lines = ["| controller | condition | classical | CRL2RT | improvement | paper classical | "
+             "paper CRL | paper improvement | CRL2RT damage | target |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    records = []
+    for k in CONTROLLERS:
+        for c in CONDITIONS:
+            a, b = by.get((k, c, "classical")), by.get((k, c, "crl2rt"))
+            if a is None or b is None:
+                continue
+            imp = (a["cost"] - b["cost"]) / a["cost"]
+            pa, pb = TABLE11[k][c]
+            pimp = (pa - pb) / pa
+            need = 0.0 if c.endswith("20hz") else pimp
+            met = imp >= need and b["damage"] == 0
+            records.append({"controller": k, "condition": c, "classical": a["cost"],
+                            "crl2rt": b["cost"], "improvement": imp, "paper_improvement": pimp,
+                            "damage": b["damage"], "seeds": b["seeds"], "target_met": met})
+            lines.append(f"| {k.upper()} | {c} | {a['cost']:.4f} | {b['cost']:.4f} | {100 * imp:+.1f} % | "
+                         f"{pa:.4f} | {pb:.4f} | {100 * pimp:+.1f} % | {b['damage']} | "
+                         f"{'met' if met else 'not met'} (≥ {100 * need:+.1f} %) |")
+    return "\n".join(lines) + "\n", records
+
+
+def rl_table(rows: list[dict[str, Any]]) -> str:
+    """TD3 / SAC against CRL2RT on the same conditions and budget: cost, damage, and the ratio
+    of the agent's cost to the best CRL2RT cell's (above 1: CRL2RT better)."""
+    by = _mean_by(rows, "controller", "condition", "mode")
+    lines = ["| condition | agent | steps | cost | damage | best CRL2RT | its cost | agent / CRL2RT |",
+             "|---|---|---|---|---|---|---|---|"]
+    steps = {(r["controller"], r["condition"]): r["steps"] for r in rows if r["mode"] == "rl"}
+    for (agent, c, mode), v in sorted(by.items()):
+        if mode != "rl":
+            continue
+        crl = {k: by[(k, c, "crl2rt")]["cost"] for k in CONTROLLERS if (k, c, "crl2rt") in by}
+        if crl:
+            k = min(crl, key=crl.get)
+            tail = f"CRL2RT({k.upper()}) | {crl[k]:.4f} | {v['cost'] / crl[k]:.1f}x |"
+        else:
+            tail = "— | — | — |"
+        lines.append(f"| {c} | {agent.upper()} | {steps[(agent, c)]} | {v['cost']:.4f} | "
+                     f"{v['damage']} | {tail}")
+    return "\n".join(lines) + "\n"
+
+
+def figures(rows: list[dict[str, Any]], cells_dir: str | Path, out_dir: str | Path,
+            smooth: int = 5) -> list[Path]:
+    """Figs. 10-12 analog: per controller, six panels (conditions), classical vs CRL2RT cost
+    over training (seed 0's curve, a ``smooth``-point moving mean). Returns the PNG paths."""
+    from matplotlib.figure import Figure
+
+    paths = []
+    seed0 = min(r["seed"] for r in rows) if rows else 0
+    for k in CONTROLLERS:
+        mine = {(r["condition"], r["mode"]): r for r in rows if r["controller"] == k and r["seed"] == seed0}
+        if not mine:
+            continue
+        fig = Figure(figsize=(13, 6.5))
+        axes = fig.subplots(2, 3)
+        for ax, c in zip(axes.flat, CONDITIONS, strict=True):
+            for mode, color in (("classical", "tab:gray"), ("crl2rt", "tab:blue")):
+                r = mine.get((c, mode))
+                if r is None:
+                    continue
+                y = load_curve(r["cell"], cells_dir)
+                if len(y) >= smooth:
+                    y = np.convolve(y, np.ones(smooth) / smooth, mode="valid")
+                x = (np.arange(len(y)) + 1) * CURVE_BIN
+                ax.plot(x, y, color=color, lw=1.2,
+                        label=f"{k.upper()} alone" if mode == "classical" else f"CRL2RT({k.upper()})")
+            ax.set_title(c, fontsize=10)
+            ax.set_xlabel("control step")
+            ax.set_ylabel("cost (Eq. 17)")
+            ax.grid(alpha=0.3)
+        next(ax for ax in axes.flat if ax.lines).legend(fontsize=8)
+        fig.suptitle(f"{k.upper()}: cost over training, classical alone vs inside CRL2RT "
+                     f"(seed {seed0}, {smooth}x{CURVE_BIN}-step moving mean)")
+        fig.tight_layout()
+        path = Path(out_dir) / f"fig-{k}.png"
+        fig.savefig(path, dpi=110)
+        paths.append(path)
+    return paths

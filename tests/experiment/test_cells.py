@@ -1,0 +1,46 @@
+"""Cells and presets: the matrix the issue asks for, runs that write what they say, resume keys."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crl2rt.experiment.cells import CURVE_BIN, PRESETS, Cell, cells_for, finished, run_cell, save_cell
+from crl2rt.paper import CONDITIONS, CONTROLLERS
+
+
+def test_the_quick_matrix_is_every_table11_cell_both_ways_plus_the_rl_agents():
+    cells = cells_for("quick", seeds=[0, 1])
+    table = [c for c in cells if c.mode != "rl"]
+    assert len(table) == len(CONDITIONS) * len(CONTROLLERS) * 2 * 2
+    assert {(c.condition, c.agent, c.mode) for c in table} == {
+        (c, k, m) for c in CONDITIONS for k in CONTROLLERS for m in ("classical", "crl2rt")}
+    rl = [c for c in cells if c.mode == "rl"]
+    assert {c.agent for c in rl} == {"td3", "sac"} and all(c.steps == PRESETS["quick"].rl_steps for c in rl)
+    assert len({c.name for c in cells}) == len(cells)
+
+
+def test_the_paper_preset_runs_the_papers_450000_steps():
+    assert all(c.steps == 450_000 for c in cells_for("paper"))
+
+
+def test_a_classical_cell_runs_and_its_summary_marks_it_finished(tmp_path):
+    cell = Cell("load1-60hz", "pid", "classical", 0, 2 * CURVE_BIN)
+    row, curve = run_cell(cell)
+    assert row["steps"] == cell.steps and row["damage_events"] == 0 and row["updates"] == 0
+    assert curve.shape == (2,) and np.all(curve > 0)
+    assert finished(cell, tmp_path) is None
+    save_cell(cell, row, curve, tmp_path)
+    assert finished(cell, tmp_path)["cost_last_quarter"] == pytest.approx(row["cost_last_quarter"])
+    longer = Cell("load1-60hz", "pid", "classical", 0, 3 * CURVE_BIN)
+    assert finished(longer, tmp_path) is None  # another spec: not the same cell's result
+
+
+@pytest.mark.slow
+def test_crl2rt_and_rl_cells_learn_and_count_updates():
+    pytest.importorskip("torch")
+    row, _ = run_cell(Cell("load1-60hz", "pid", "crl2rt", 0, 600))
+    assert row["updates"] > 500
+    pytest.importorskip("stable_baselines3")
+    row, _ = run_cell(Cell("load1-60hz", "td3", "rl", 0, 600))
+    assert row["steps"] == 600 and row["updates"] > 0 and np.isfinite(row["cost_last_quarter"])

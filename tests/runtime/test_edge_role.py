@@ -1,0 +1,78 @@
+"""The edge role's cloud watchdog on a manual clock: cloud silence and stale weights each put
+the edge in classical-only mode, reported and counted; fresh weights bring the actor back."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crl2rt.config import load_config
+from crl2rt.control.actor import encode_blob, xavier_weights
+from crl2rt.runtime.edge_role import EdgeRole
+from crl2rt.runtime.peers import Peers
+
+from .memlink import MemoryNetwork
+
+PLANT, EDGE, CLOUD = ("10.0.0.1", 9100), ("10.0.0.2", 9101), ("10.0.0.3", 9102)
+
+
+def _edge(max_age: float) -> EdgeRole:
+    cfg = load_config(condition="load1-60hz")
+    peers = Peers("edge", cfg.hash(), EDGE, {"plant": PLANT, "cloud": CLOUD},
+                  endpoint=MemoryNetwork().endpoint(EDGE))
+    return EdgeRole(cfg, peers, cloud_timeout_s=0.04, weights_max_age_s=max_age)
+
+
+def _install(role: EdgeRole, version: int, step: int) -> int:
+    role.node.offer_weights(encode_blob(*xavier_weights(role.node.shape, version)), version)
+    phi = np.zeros(4)
+    for k in range(step, step + 2):  # the next classical slot installs it
+        role.node.step(k, phi, 0.0)
+    return step + 2
+
+
+def test_stale_weights_mean_classical_only_until_fresh_ones_arrive():
+    role = _edge(max_age=1.0)
+    cloud = role.peers.links["cloud"]
+    cloud.ready = True
+    role.node.reset(np.zeros(4))
+    k = _install(role, 1, 0)
+    for now in np.arange(0.0, 1.0, 0.01):  # the cloud heartbeats but publishes nothing new
+        cloud.last_heard = now
+        role._watch_cloud(now)
+    assert role.node.mode == "interleaved" and role.stale_weights_events == 0
+    cloud.last_heard = 1.2
+    role._watch_cloud(1.2)
+    assert role.node.mode == "classical-only" and role.weights_stale and not role.cloud_silent
+    assert role.stale_weights_events == 1 and role.cloud_events[-1]["weights_age_s"] > 1.0
+    _install(role, 2, k)
+    cloud.last_heard = 1.3
+    role._watch_cloud(1.3)
+    assert role.node.mode == "interleaved" and not role.weights_stale
+    assert role.status()["stale_weights_events"] == 1
+
+
+def test_a_silent_cloud_means_classical_only_and_age_zero_turns_the_age_check_off():
+    role = _edge(max_age=0.0)
+    cloud = role.peers.links["cloud"]
+    cloud.ready, cloud.last_heard = True, 0.0
+    role.node.reset(np.zeros(4))
+    _install(role, 1, 0)
+    role._watch_cloud(100.0)  # an hour-old install is fine with the check off, silence is not
+    assert role.cloud_silent and not role.weights_stale and role.node.mode == "classical-only"
+    cloud.last_heard = 100.01
+    role._watch_cloud(100.02)
+    assert role.node.mode == "interleaved" and role.cloud_silent_events == 1
+
+
+def test_a_repeated_sensor_reading_gets_the_same_action_and_no_second_row():
+    import time
+
+    from crl2rt.protocol import messages
+
+    role = _edge(max_age=0.0)
+    plant = role.peers.links["plant"]
+    for k in (0, 1, 1, 2, 1):  # the plant re-sends SENSOR 1 (its ACTION was lost), then a late copy
+        payload = messages.encode_sensor(k, k * 5e-4, (0.0, 0.0, 0.0, 0.0))
+        role._on_sensor(plant, memoryview(payload), 0.0, time.perf_counter_ns)
+    assert role.rows["made"] == 3 and role.batched == 3
+    assert list(role.batch["step"][:3]) == [0, 1, 2]

@@ -1,0 +1,46 @@
+"""CRL2RT in process over the simulated faulty wire: faults counted and survived, nothing
+corrupted accepted, learning goes on, deterministic for a seed."""
+
+from __future__ import annotations
+
+import pytest
+
+from crl2rt.config import load_config
+from crl2rt.protocol.faults import FaultSpec
+from crl2rt.runtime.classical import run_classical
+from crl2rt.runtime.wire_runner import run_over_faults
+
+pytest.importorskip("torch")
+
+MIX = FaultSpec.parse("loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01")
+
+
+@pytest.mark.slow
+def test_the_fault_mix_is_counted_and_survived_and_learning_goes_on():
+    cfg = load_config(condition="load1-60hz")
+    r = run_over_faults(cfg, "pid", 2500, MIX, fault_seed=3)
+    assert r["damage_events"] == 0 and r["weights_installed"] >= 1 and r["updates"] > 1000
+    framing = ("crc", "length", "version", "magic", "type", "truncated", "oversize", "hmac")
+    for name, c in r["links"].items():
+        inj, rej = c["injected"], c["rejected_by_reason"]
+        assert sum(rej.get(x, 0) for x in framing) == inj.get("corrupted", 0), name  # none got in
+        assert c["lost"] >= inj.get("dropped", 0), name
+        assert c["received"] > 0.7 * c["sent"], name
+    rows = r["rows"]
+    assert rows["sent"] <= rows["made"] and rows["received"] < rows["sent"]  # 10 % loss on the way
+    # one update per row trained on, from the learner's start_step on
+    assert rows["received"] - cfg.learner.start_step - 2 <= r["updates"] <= rows["received"]
+
+
+def test_without_faults_every_datagram_arrives_and_the_run_is_deterministic():
+    cfg = load_config(condition="load1-60hz")
+    a = run_over_faults(cfg, "pid", 600, None, classical_only=True)
+    b = run_over_faults(cfg, "pid", 600, None, classical_only=True)
+    assert a["cost_last_quarter"] == b["cost_last_quarter"]
+    assert a["rows"]["made"] == 600
+    # a clean wire changes nothing: the same costs as the loop without one
+    assert a["cost_last_quarter"] == pytest.approx(run_classical(cfg, "pid", 600).cost_last_quarter(),
+                                                   rel=1e-12)
+    for name in ("plant->edge", "edge->plant"):
+        c = a["links"][name]
+        assert c["sent"] == c["received"] == 600 and c["lost"] == 0 and c["rejected"] == 0
