@@ -84,15 +84,16 @@ def _run_over_faults(cfg, args: argparse.Namespace) -> int:
     spec = FaultSpec.parse(args.faults)
     if not args.quiet and not args.json:
         print(f"over a simulated wire with faults {args.faults} ...", file=sys.stderr)
-    r = run_over_faults(cfg, args.controller, args.steps, spec, args.fault_seed,
+    r = run_over_faults(cfg, args.controller, args.steps, spec, args.fault_seed, args.pacing,
                         classical_only=args.classical_only)
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
     mode = "classical only" if args.classical_only else "CRL2RT"
-    print(f"{args.condition} {args.controller} {mode} over faults ({args.faults}): {args.steps} steps, "
-          f"last-quarter cost {r['cost_last_quarter']:.5f}, damage events {r['damage_events']}, "
-          f"updates {r['updates']}, weights installed {r['weights_installed']}")
+    print(f"{args.condition} {args.controller} {mode} over faults ({args.faults}, {args.pacing}): "
+          f"{args.steps} steps, last-quarter cost {r['cost_last_quarter']:.5f}, damage events "
+          f"{r['damage_events']}, updates {r['updates']}, weights installed {r['weights_installed']}, "
+          f"SENSOR re-sends {r['sensor_resends']}, missed deadlines {r['missed_deadlines']}")
     for name, c in r["links"].items():
         print(f"  {name:<12} sent {c['sent']:7d} received {c['received']:7d} rejected "
               f"{c['rejected']:6d} lost {c['lost']:6d}  {c['rejected_by_reason']}")
@@ -127,6 +128,9 @@ def add_parser(sub) -> None:
                    help="run over a simulated wire with these faults on every link, e.g. "
                    "loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01 (runtime/wire_runner.py)")
     p.add_argument("--fault-seed", type=int, default=0, help="seed of the fault injection")
+    p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
+                   help="with --faults: the plant waits for each ACTION (lockstep, default) or "
+                   "holds the last one when it is late (realtime)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)

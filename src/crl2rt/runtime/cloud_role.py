@@ -47,6 +47,7 @@ class CloudRole:
         self.heartbeat_s = heartbeat_s  # the edge's watchdog listens for these
         self._published_at = -math.inf
         self.max_version_age_s = 2.0
+        self.edge_silent_s = 1.0  # no weight chunks into a silent edge (it re-sends once heard)
         self.checkpoint, self.checkpoint_every_s = checkpoint, checkpoint_every_s
         self.checkpoints_written = 0
         self._rows_at_start = 0
@@ -84,6 +85,9 @@ class CloudRole:
             self._last_send = -math.inf
 
     def _send_weights(self, now: float) -> None:
+        edge = self.peers.links["edge"]
+        if now - edge.last_heard > self.edge_silent_s:
+            return  # the edge heartbeats every 100 ms: silent this long, it is not listening
         if (self._chunks and self.edge_version < self._chunk_version
                 and now - self._last_send >= self.resend_s):
             self._last_send = now

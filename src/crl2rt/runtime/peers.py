@@ -153,9 +153,13 @@ class Peers:
             return
         link.ready = True
 
-    def bye(self, now: float, reason: str = "stop") -> None:
+    def bye(self, now: float, reason: str = "stop", copies: int = 3) -> None:
+        """Tell every peer this role stops; ``copies`` BYEs (each its own sequence number) so
+        that one lost datagram does not leave a peer waiting (the first one in is acted on)."""
+        payload = messages.encode_cold({"reason": reason})
         for link in self.links.values():
-            self.send(link.role, MsgType.BYE, messages.encode_cold({"reason": reason}), now)
+            for _ in range(copies):
+                self.send(link.role, MsgType.BYE, payload, now)
 
     def counters(self) -> dict:
         return {"links": {r: link.counters() for r, link in self.links.items()},

@@ -9,8 +9,10 @@ what arrives is what the roles do: the edge steps on each fresh reading and answ
 plant applies the newest ACTION by the end of the step and otherwise holds the last one (zero-
 order hold); a reset flag restarts it from rest; the learner trains on the rows that arrive
 and publishes weight chunks, re-sent every ``resend_steps`` until the edge's heartbeat reports
-the version installed. Deterministic for a seed; ``run_over_faults`` is picklable work for a
-pool. Costs are recorded per row the edge made (a step whose reading was lost has none).
+the version installed. Pacing as the plant role's: ``lockstep`` (SENSOR k re-sent until ACTION
+k arrives: every applied action is the one the edge chose, the default) or ``realtime`` (a lost
+ACTION leaves the held one: a missed deadline). Deterministic for a seed. Costs are recorded per
+row the edge made (in realtime pacing a step whose reading was lost has none).
 """
 
 from __future__ import annotations
@@ -68,129 +70,175 @@ class SimLink:
                 "rejected_by_reason": c["rejected_by_reason"], "injected": injected}
 
 
-def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec | None,
-                    fault_seed: int = 0, resend_steps: int = 600, heartbeat_steps: int = 20,
-                    chunk_size: int = 1024, classical_only: bool = False) -> dict[str, Any]:
-    """``steps`` plant steps of CRL2RT (or the classical controller alone) over the faulty wire."""
-    plant = Plant(cfg)
-    node = EdgeNode(cfg, controller=controller, classical_only=classical_only)
-    learner = None
-    if not classical_only:
-        from crl2rt.cloud.learner import Learner
+class WireSim:
+    """Plant, edge and cloud sides over four ``SimLink``s; ``tick(now)`` moves every datagram
+    that is due and lets each side act on it, as the roles' loops do."""
 
-        learner = Learner(cfg, "cpu")
-    links = {name: SimLink(faults, fault_seed * 10 + i)
-             for i, name in enumerate(("plant->edge", "edge->plant", "edge->cloud", "cloud->edge"))}
-    sensor, action_link, up, down = (links[n] for n in links)
-    layout = node.layout
-    per = messages.rows_per_datagram(cfg.task.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)
-    batch = np.zeros(per, dtype=messages.row_dtype(cfg.task.state_dim))
-    batched = 0
-    reassembler = chunks.Reassembler()
-    costs = np.full(steps, np.nan)
+    def __init__(self, cfg: Config, controller: str, steps: int, faults: FaultSpec | None,
+                 fault_seed: int, classical_only: bool, chunk_size: int) -> None:
+        self.cfg, self.steps, self.chunk_size = cfg, steps, chunk_size
+        self.plant = Plant(cfg)
+        self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only)
+        self.learner = None
+        if not classical_only:
+            from crl2rt.cloud.learner import Learner
+
+            self.learner = Learner(cfg, "cpu")
+        names = ("plant->edge", "edge->plant", "edge->cloud", "cloud->edge")
+        self.links = {n: SimLink(faults, fault_seed * 10 + i) for i, n in enumerate(names)}
+        self.sensor, self.action, self.up, self.down = (self.links[n] for n in names)
+        per = messages.rows_per_datagram(cfg.task.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)
+        self.batch = np.zeros(per, dtype=messages.row_dtype(cfg.task.state_dim))
+        self.batched = 0
+        self.reassembler = chunks.Reassembler()
+        self.costs = np.full(steps, np.nan)
+        self.rows = {"made": 0, "sent": 0, "received": 0}
+        self.due, self.since_publish, self.edge_version = 0.0, 0, 0
+        self.parts: list[bytes] = []
+        self.part_version, self.last_resend = 0, -np.inf
+        self.reset_pending = False
+        self.last_action = (-1, b"")  # the edge's last ACTION (step, payload), re-sent on a repeat
+        self.applied: tuple[int, np.ndarray, bool] | None = None  # the plant's newest ACTION in
+
+    # -- the edge ---------------------------------------------------------------------------
+    def edge(self, now: float) -> None:
+        node = self.node
+        for _t, payload in self.sensor.recv(now):
+            try:
+                j, _sim_t, reading = messages.decode_sensor(payload)
+            except ProtocolError as exc:
+                self.sensor.rx.reject(exc.reason)
+                continue
+            if self.reset_pending:
+                node.reset(np.asarray(reading), j)
+                self.reset_pending = False
+            before = node.counters.steps
+            act = node.step(j, np.asarray(reading), now)
+            if node.counters.steps == before:  # a repeated reading: the same ACTION again
+                if j == self.last_action[0]:
+                    self.action.send(MsgType.ACTION, self.last_action[1], now)
+                continue
+            row = node.transition
+            damage = bool(row[tr.DAMAGE])
+            self.reset_pending = damage
+            data = messages.encode_action(j, node.version, MODE_CODES[node.mode], int(row[tr.SOURCE]),
+                                          act, messages.ACTION_RESET if damage else 0)
+            self.last_action = (j, data)
+            self.action.send(MsgType.ACTION, data, now)
+            if 0 <= j < self.steps:
+                self.costs[j] = row[tr.COST]
+            self.rows["made"] += 1
+            if self.learner is not None:
+                messages.pack_row(row, node.layout, self.batch[self.batched])
+                self.batched += 1
+                if self.batched == len(self.batch):
+                    self.up.send(MsgType.TRANSITIONS, messages.encode_transitions(self.batch), now)
+                    self.rows["sent"] += self.batched
+                    self.batched = 0
+        for _t, payload in self.down.recv(now):  # weight chunks
+            try:
+                done = self.reassembler.add(payload)
+                if done is not None:
+                    node.offer_weights(done[1], done[0])
+            except ProtocolError as exc:
+                self.down.rx.reject(exc.reason)
+            except WeightBlobError:
+                pass  # counted by the node (rejected_blobs); the active weights stay
+
+    # -- the plant's receiver ---------------------------------------------------------------
+    def plant_inbox(self, k: int, now: float) -> bool:
+        """Take ACTIONs in; True once the one for step k is here."""
+        for _t, payload in self.action.recv(now):
+            try:
+                j, _v, _m, _s, flags, a = messages.decode_action(payload)
+            except ProtocolError as exc:
+                self.action.rx.reject(exc.reason)
+                continue
+            if j == k:
+                self.applied = (j, np.asarray(a), bool(flags & messages.ACTION_RESET))
+        return self.applied is not None and self.applied[0] == k
+
+    # -- the cloud --------------------------------------------------------------------------
+    def cloud(self, now: float, heartbeat: bool, resend_s: float, publish_every: int) -> None:
+        learner = self.learner
+        if learner is None:
+            return
+        if heartbeat:
+            self.up.send(MsgType.HEARTBEAT, messages.encode_cold({"weights_version": self.node.version}),
+                         now)
+        for t, payload in self.up.recv(now):
+            try:
+                if t == MsgType.HEARTBEAT:
+                    version = messages.decode_cold(payload).get("weights_version", 0)
+                    self.edge_version = max(self.edge_version, int(version))
+                    continue
+                got = messages.decode_transitions(payload, self.cfg.task.state_dim)
+            except ProtocolError as exc:
+                self.up.rx.reject(exc.reason)
+                continue
+            for r in messages.unpack_rows(got, learner.replay.layout):
+                learner.observe(r)
+            self.rows["received"] += len(got)
+            self.due += self.cfg.runner.updates_per_step * len(got)
+        while self.due >= 1.0:
+            self.due -= 1.0
+            if learner.update():
+                self.since_publish += 1
+        if self.since_publish >= publish_every and self.edge_version >= self.part_version:
+            self.since_publish = 0
+            blob, self.part_version = learner.export()
+            self.parts = chunks.split(blob, self.part_version, self.chunk_size)
+            self.last_resend = -np.inf
+        if self.parts and self.edge_version < self.part_version and now - self.last_resend >= resend_s:
+            self.last_resend = now
+            for part in self.parts:
+                self.down.send(MsgType.WEIGHTS_CHUNK, part, now)
+
+
+def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec | None,
+                    fault_seed: int = 0, pacing: str = "lockstep", resend_s: float = 0.002,
+                    weights_resend_s: float = 0.3, heartbeat_s: float = 0.01, chunk_size: int = 1024,
+                    classical_only: bool = False) -> dict[str, Any]:
+    """``steps`` plant steps over the faulty wire. ``lockstep``: the plant waits for ACTION k,
+    re-sending SENSOR k every ``resend_s`` (the clock moves on meanwhile); ``realtime``: step k
+    ends after dt with ACTION k if it is in, else the held action (a missed deadline)."""
+    if pacing not in ("lockstep", "realtime"):
+        raise ValueError(f"pacing must be lockstep or realtime, got {pacing!r}")
+    sim = WireSim(cfg, controller, steps, faults, fault_seed, classical_only, chunk_size)
+    plant, dt = sim.plant, cfg.sim.dt
     held = np.zeros(4)
-    rows = {"made": 0, "sent": 0, "received": 0}
-    utd, publish_every = cfg.runner.updates_per_step, cfg.runner.publish_every
-    due, since_publish, edge_version = 0.0, 0, 0
-    parts: list[bytes] = []
-    part_version, last_resend = 0, -resend_steps
-    reset_pending, plant_reset = False, False
     phi = plant.reset()
-    node.reset(phi)
-    dt = cfg.sim.dt
+    sim.node.reset(phi)
+    now, next_beat, missed, resends = 0.0, 0.0, 0, 0
     with realtime_loop(freeze_gc=False):
         for k in range(steps):
-            now = k * dt
-            sensor.send(MsgType.SENSOR, messages.encode_sensor(k, now, phi), now)
-            for _t, payload in sensor.recv(now):  # the edge: a step per fresh reading
-                try:
-                    j, _sim_t, reading = messages.decode_sensor(payload)
-                except ProtocolError as exc:
-                    sensor.rx.reject(exc.reason)
-                    continue
-                if reset_pending:
-                    node.reset(np.asarray(reading), j)
-                    reset_pending = False
-                before = node.counters.steps
-                act = node.step(j, np.asarray(reading), now)
-                if node.counters.steps == before:
-                    continue  # a repeated or reordered reading
-                row = node.transition
-                damage = bool(row[tr.DAMAGE])
-                reset_pending = damage
-                action_link.send(MsgType.ACTION, messages.encode_action(
-                    j, node.version, MODE_CODES[node.mode], int(row[tr.SOURCE]), act,
-                    messages.ACTION_RESET if damage else 0), now)
-                if 0 <= j < steps:
-                    costs[j] = row[tr.COST]
-                rows["made"] += 1
-                if learner is not None:
-                    messages.pack_row(row, layout, batch[batched])
-                    batched += 1
-                    if batched == per:
-                        up.send(MsgType.TRANSITIONS, messages.encode_transitions(batch), now)
-                        rows["sent"] += batched
-                        batched = 0
-            for _t, payload in action_link.recv(now):  # the plant: the newest ACTION for this step
-                try:
-                    j, _v, _m, _s, flags, a = messages.decode_action(payload)
-                except ProtocolError as exc:
-                    action_link.rx.reject(exc.reason)
-                    continue
-                if j == k:
-                    held[:] = a
-                    plant_reset = bool(flags & messages.ACTION_RESET)
-            if learner is not None:
-                if k % heartbeat_steps == 0:
-                    beat = messages.encode_cold({"weights_version": node.version})
-                    up.send(MsgType.HEARTBEAT, beat, now)
-                for t, payload in up.recv(now):  # the cloud
-                    try:
-                        if t == MsgType.HEARTBEAT:
-                            version = messages.decode_cold(payload).get("weights_version", 0)
-                            edge_version = max(edge_version, int(version))
-                            continue
-                        got = messages.decode_transitions(payload, cfg.task.state_dim)
-                    except ProtocolError as exc:
-                        up.rx.reject(exc.reason)
-                        continue
-                    for r in messages.unpack_rows(got, learner.replay.layout):
-                        learner.observe(r)
-                    rows["received"] += len(got)
-                    due += utd * len(got)
-                while due >= 1.0:
-                    due -= 1.0
-                    if learner.update():
-                        since_publish += 1
-                if since_publish >= publish_every and edge_version >= part_version:
-                    since_publish = 0
-                    blob, part_version = learner.export()
-                    parts = chunks.split(blob, part_version, chunk_size)
-                    last_resend = -resend_steps
-                if parts and edge_version < part_version and k - last_resend >= resend_steps:
-                    last_resend = k
-                    for p in parts:
-                        down.send(MsgType.WEIGHTS_CHUNK, p, now)
-                for _t, payload in down.recv(now):  # the edge's reassembler
-                    try:
-                        done = reassembler.add(payload)
-                        if done is not None:
-                            node.offer_weights(done[1], done[0])
-                    except ProtocolError as exc:
-                        down.rx.reject(exc.reason)
-                    except WeightBlobError:
-                        pass  # counted by the node (rejected_blobs); the active weights stay
-            if plant_reset:
-                phi, plant_reset = plant.reset(), False
+            while True:
+                sim.sensor.send(MsgType.SENSOR, messages.encode_sensor(k, k * dt, phi), now)
+                sim.edge(now)
+                beat = now >= next_beat
+                if beat:
+                    next_beat = now + heartbeat_s
+                sim.cloud(now, beat, weights_resend_s, cfg.runner.publish_every)
+                if sim.plant_inbox(k, now) or pacing == "realtime":
+                    break
+                now += resend_s  # lockstep: no ACTION k yet, re-send SENSOR k
+                resends += 1
+            now += dt
+            if sim.applied is not None and sim.applied[0] == k:
+                held[:] = sim.applied[1]
+                reset = sim.applied[2]
             else:
-                phi = plant.step(held)
-    made = costs[~np.isnan(costs)]
+                missed, reset = missed + 1, False  # realtime: the held action
+            phi = plant.reset() if reset else plant.step(held)
+    made = sim.costs[~np.isnan(sim.costs)]
     q = made[-max(1, len(made) // 4) :]
     return {"condition": cfg.condition.name, "controller": controller, "steps": steps,
-            "classical_only": classical_only, "faults": None if faults is None else vars(faults),
+            "pacing": pacing, "classical_only": classical_only,
+            "faults": None if faults is None else vars(faults),
             "cost_last_quarter": float(q.mean()) if len(q) else None,
-            "damage_events": node.counters.damage, "rows": rows,
-            "updates": learner.counters.updates if learner else 0,
-            "weights_installed": node.counters.installs,
-            "links": {name: link.counters() for name, link in links.items()},
-            "edge": node.report()}
+            "damage_events": sim.node.counters.damage, "rows": sim.rows,
+            "missed_deadlines": missed, "sensor_resends": resends, "sim_time_s": now,
+            "updates": sim.learner.counters.updates if sim.learner else 0,
+            "weights_installed": sim.node.counters.installs,
+            "links": {name: link.counters() for name, link in sim.links.items()},
+            "edge": sim.node.report()}
