@@ -78,7 +78,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    print(f"Loopback demo, {report['steps']} steps on {args.condition} with {args.controller} "
+    where = "three network namespaces" if "netns" in report else "loopback"
+    print(f"Demo over {where}, {report['steps']} steps on {args.condition} with {args.controller} "
           f"({report['pacing']}): {report['control_hz']:,.0f} steps/s, "
           f"{report['weights_installed']} weight versions installed "
           f"(last v{report['final_weight_version']}), "
