@@ -12,7 +12,7 @@ from crl2rt.cli.main import main
 @pytest.mark.parametrize("argv", [["--help"], ["baselines", "--help"], ["bench", "plant", "--help"],
                                   ["bench", "edge", "--help"], ["bench", "trainer", "--help"],
                                   ["bench", "wire", "--help"], ["run", "--help"], ["demo", "--help"],
-                                  ["fuzz", "--help"]])
+                                  ["fuzz", "--help"], ["experiment", "--help"], ["soak", "--help"]])
 def test_help_exits_zero(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
@@ -116,3 +116,26 @@ def test_bench_trainer_json(capsys):
     row = report["devices"][0]
     assert row["device"] == "cpu" and row["updates_per_s"] > 0
     assert row["updates_per_control_step"] == pytest.approx(row["updates_per_s"] / 2000)
+
+
+def test_experiment_and_soak_refuse_bad_arguments(capsys):
+    for argv, says in ((["experiment", "--preset", "huge"], "invalid choice"),
+                       (["experiment", "--seeds", "a,b"], "seeds"),
+                       (["experiment", "--rl", "ppo"], "valid: td3, sac, none"),
+                       (["soak", "--minutes", "-1"], "positive"),
+                       (["demo", "--netem", "2,1"], "loss must be in [0, 1)")):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2 and says in capsys.readouterr().err, argv
+
+
+def test_experiment_smoke_writes_every_output(tmp_path, capsys):
+    pytest.importorskip("torch")
+    out = tmp_path / "ex"
+    assert main(["experiment", "--preset", "smoke", "--conditions", "load1-60hz", "--controllers", "pid",
+                 "--rl", "none", "--no-latency", "--quiet", "--out", str(out)]) == 0
+    for name in ("results.json", "results.csv", "table11.md", "report.md", "fig-pid.png"):
+        assert (out / name).exists(), name
+    assert "Table 11 analog" in capsys.readouterr().out
+    saved = json.loads((out / "results.json").read_text())
+    assert {c["mode"] for c in saved["cells"]} == {"classical", "crl2rt"}

@@ -35,7 +35,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
     from crl2rt.experiment.engine import run_matrix
 
-    rl = [] if args.rl == ["none"] else args.rl or list(RL_AGENTS)
+    rl = [] if args.rl and "none" in args.rl else args.rl or list(RL_AGENTS)
     cells = cells_for(args.preset, args.seeds, args.conditions, args.controllers, rl, args.steps)
     out = Path(args.out or f"runs/experiment-{args.preset}")
     out.mkdir(parents=True, exist_ok=True)
