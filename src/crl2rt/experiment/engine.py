@@ -13,18 +13,14 @@ from __future__ import annotations
 import multiprocessing
 import os
 import queue
-import signal
 from pathlib import Path
 from typing import Any
 
 from crl2rt.experiment.cells import Cell, finished, run_cell, save_cell
+from crl2rt.runtime.pool import interruptible_pool
 
 # relative wall time per step on this machine (crl2rt experiment, quick preset): for ordering
 COST_PER_STEP = {"rl": 3.0, "crl2rt": 1.0, "classical": 0.03}
-
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _job(args) -> dict[str, Any]:
@@ -99,31 +95,23 @@ def run_matrix(cells: list[Cell], out_dir: str | Path, workers: int | None = Non
 
 def _run_local(todo: list[Cell], cells_dir: Path, workers: int | None, bars: _Bars, done) -> None:
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Manager() as manager:
+    # longest first, so the pool does not end on one long cell
+    order = sorted(todo, key=lambda c: -c.steps * COST_PER_STEP[c.mode])
+    with multiprocessing.get_context("spawn").Manager() as manager, \
+            interruptible_pool(workers, maxtasksperchild=1) as pool:
         q = manager.Queue()
-        pool = ctx.Pool(workers, initializer=_ignore_sigint, maxtasksperchild=1)
-        try:
-            # longest first, so the pool does not end on one long cell
-            order = sorted(todo, key=lambda c: -c.steps * COST_PER_STEP[c.mode])
-            pending = pool.imap_unordered(_job, [(c, cells_dir, q) for c in order])
-            remaining = len(order)
-            while remaining:
-                try:
-                    row = pending.next(timeout=0.2)
-                except multiprocessing.TimeoutError:
-                    row = None
-                _drain(q, bars)
-                if row is not None:
-                    remaining -= 1
-                    done(row)
+        pending = pool.imap_unordered(_job, [(c, cells_dir, q) for c in order])
+        remaining = len(order)
+        while remaining:
+            try:
+                row = pending.next(timeout=0.2)
+            except multiprocessing.TimeoutError:
+                row = None
             _drain(q, bars)
-            pool.close()
-        except BaseException:
-            pool.terminate()
-            raise
-        finally:
-            pool.join()
+            if row is not None:
+                remaining -= 1
+                done(row)
+        _drain(q, bars)
 
 
 def _drain(q, bars: _Bars) -> None:

@@ -7,15 +7,14 @@ the parent terminates the pool) and propagates KeyboardInterrupt.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
-import signal
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from crl2rt.config import load_config
 from crl2rt.paper import CONDITIONS, CONTROLLERS, paper_traditional_cost
 from crl2rt.runtime.classical import run_classical
+from crl2rt.runtime.pool import interruptible_pool
 
 
 @dataclass
@@ -58,23 +57,12 @@ def run_baselines(steps: int, conditions=CONDITIONS, controllers=CONTROLLERS,
             if on_done:
                 on_done(result)
         return [results[cell] for cell in cells]
-    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_ignore_sigint)
-    try:
+    with interruptible_pool(workers) as pool:
         for result in pool.imap_unordered(_run_job, jobs):
             results[result.condition, result.controller] = result
             if on_done:
                 on_done(result)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
     return [results[cell] for cell in cells]
-
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _run_job(job: tuple) -> BaselineResult:
