@@ -19,6 +19,9 @@ class ConfigError(Crl2rtError, ValueError):
         self.valid = valid
         super().__init__(f"config key '{key}': got {value!r}; {valid}")
 
+    def __reduce__(self):  # picklable: a cell's error crosses the process pool intact
+        return type(self), (self.key, self.value, self.valid)
+
 
 class PlantInputError(Crl2rtError, ValueError):
     """An action handed to the plant cannot be integrated (wrong shape or non-finite)."""
@@ -37,7 +40,11 @@ class ProtocolError(Crl2rtError, ValueError):
 
     def __init__(self, reason: str, detail: str = "") -> None:
         self.reason = reason
+        self.detail = detail
         super().__init__(f"{reason}: {detail}" if detail else reason)
+
+    def __reduce__(self):
+        return type(self), (self.reason, self.detail)
 
 
 class HandshakeError(Crl2rtError):

@@ -72,6 +72,17 @@ def test_updates_start_at_start_step_and_change_both_networks(cfg):
     assert all(np.isfinite(learner.losses()))
 
 
+def test_actor_lr_halves_every_half_life_of_transitions(cfg):
+    learner = Learner(cfg.replace(**{"learner.actor_lr_half_life_steps": 40}), "cpu")
+    _feed(learner, 80)
+    lr = learner.actor_opt.param_groups[0]["lr"]
+    assert lr == pytest.approx(cfg.learner.actor_lr / 4, rel=1e-9)  # 80 rows, half-life 40
+    assert learner.critic_opt.param_groups[0]["lr"] == cfg.learner.critic_lr  # critic untouched
+    constant = Learner(cfg, "cpu")
+    _feed(constant, 80)
+    assert constant.actor_opt.param_groups[0]["lr"] == cfg.learner.actor_lr
+
+
 def test_export_versions_increase(cfg):
     learner = Learner(cfg, "cpu")
     assert [learner.export()[1] for _ in range(3)] == [1, 2, 3]

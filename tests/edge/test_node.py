@@ -14,13 +14,16 @@ from crl2rt.control.cpg import CPG
 from crl2rt.edge import transition as tr
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
-from crl2rt.errors import WeightBlobError
+from crl2rt.errors import ConfigError, WeightBlobError
 
 
 @pytest.fixture
 def cfg(cfg):
-    """The shipped config with the error shield off: these readings are random, not tracking."""
-    return cfg.replace(**{"edge.shield_deg": 0.0})
+    """The shipped config with the error shield off (these readings are random, not tracking),
+    and the paper's literal reading: the actor's output is the action, ε_TICP an offset. The
+    residual actor and the relative ε_TICP (the defaults) have their own tests below."""
+    return cfg.replace(**{"edge.shield_deg": 0.0, "edge.actor_mode": "direct",
+                          "edge.ticp_mode": "additive"})
 
 
 def _blob(node: EdgeNode, seed: int = 0, gain: float = 1.0) -> bytes:
@@ -98,6 +101,67 @@ def test_ticp_offsets_classical_actions_within_epsilon(cfg):
     assert offsets.min() >= -eps - 1e-12 and offsets.max() <= eps + 1e-12
     assert offsets.std() == pytest.approx(eps / np.sqrt(3), rel=0.1)  # uniform on [-ε, ε]
     assert abs(offsets.mean()) < eps / 10
+
+
+def test_relative_ticp_scales_the_controllers_action(cfg):
+    eps = cfg.edge.ticp
+    rel = cfg.replace(**{"edge.ticp_mode": "relative"})  # the default
+    perturbed, plain = EdgeNode(rel), EdgeNode(rel, classical_only=True)
+    ratios = []
+    for k, phi in enumerate(_readings(400) * 0.05):
+        a, b = perturbed.step(k, phi, 0.0).copy(), plain.step(k, phi, 0.0)
+        assert np.all(np.abs(a - b) <= eps * np.abs(b) + 1e-12)  # a = b (1 + u), |u| <= ε
+        ratios.extend((a / b - 1.0)[np.abs(b) > 1e-6])
+    assert np.std(ratios) == pytest.approx(eps / np.sqrt(3), rel=0.1)
+
+
+def test_ticp_halves_every_half_life(cfg):
+    decaying = cfg.replace(**{"edge.ticp_half_life_steps": 2048})
+    perturbed, plain = EdgeNode(decaying), EdgeNode(decaying, classical_only=True)
+    offsets = []
+    for k, phi in enumerate(_readings(8192) * 0.05):  # waiting mode: every step classical
+        offsets.append(perturbed.step(k, phi, 0.0) - plain.step(k, phi, 0.0))
+    first, second = np.abs(offsets[:4096]).max(), np.abs(offsets[4096:]).max()
+    assert 0.9 * cfg.edge.ticp < first <= cfg.edge.ticp + 1e-12  # one block drawn at step 0
+    assert 0.9 * cfg.edge.ticp / 4 < second <= cfg.edge.ticp / 4 + 1e-12  # the next at 4096
+    assert perturbed.ticp_now() == pytest.approx(cfg.edge.ticp / 16, rel=1e-3)
+
+
+def test_residual_actor_adds_to_the_controller_and_rows_carry_the_deviation(cfg):
+    res = cfg.replace(**{"edge.actor_mode": "residual", "edge.ticp_mode": "relative"})  # defaults
+    node, plain = EdgeNode(res), EdgeNode(res, classical_only=True)
+    node.offer_weights(_blob(node, seed=3), 1)
+    weights = decode_blob(_blob(node, seed=3), node.shape)
+    ref, out = NumpyActor(node.shape), np.zeros(4)
+    for k, phi in enumerate(_readings(60) * 0.05):
+        action = node.step(k, phi, 0.0).copy()
+        base = plain.step(k, phi, 0.0)  # the controller runs every step in both
+        row = node.transition
+        if row[tr.SOURCE] == tr.SOURCE_ACTOR:
+            expected = np.clip(base + ref.infer(weights, node.state, out), -1.0, 1.0)
+            assert np.array_equal(action, expected)
+        else:
+            assert np.all(np.abs(action - base) <= cfg.edge.ticp + 1e-12)
+        assert np.allclose(row[node.layout.action], action - base, atol=1e-12)
+    assert node.counters.actor == 30
+
+
+def test_residual_actor_falls_back_to_the_plain_controller(cfg):
+    res = cfg.replace(**{"edge.actor_mode": "residual", "network.actor_output": "linear"})
+    node, plain = EdgeNode(res), EdgeNode(res, classical_only=True)
+    w, b, a = xavier_weights(node.shape)
+    b[-2][:] = 20.0
+    w[-1][:] = 3e38  # the actor's output overflows to inf
+    node.offer_weights(encode_blob(w, b, a), 1)
+    with realtime_loop():
+        for k, phi in enumerate(_readings(20) * 0.05):
+            action = node.step(k, phi, 0.0).copy()
+            base = plain.step(k, phi, 0.0)
+            if k % 2:
+                assert node.transition[tr.SOURCE] == tr.SOURCE_FALLBACK
+                assert np.array_equal(action, base)
+                assert not np.any(node.transition[node.layout.action])
+    assert node.counters.fallbacks == 10
 
 
 def test_actor_steps_run_the_numpy_actor_on_the_state(cfg):
@@ -228,9 +292,12 @@ def test_damage_is_flagged_and_counted(cfg):
     assert node.transition[tr.DAMAGE] == 1.0 and node.counters.damage == 1
 
 
-@pytest.mark.parametrize("controller", ["pid", "apid", "mrac"])
-def test_steps_allocate_nothing(cfg, controller):
-    long_hold = cfg.replace(**{"reference.amplitude_hold_s": 1000.0})  # no amplitude draw inside
+@pytest.mark.parametrize(("controller", "actor_mode", "ticp_mode"),
+                         [("pid", "direct", "additive"), ("apid", "direct", "additive"),
+                          ("mrac", "direct", "additive"), ("pid", "residual", "relative")])
+def test_steps_allocate_nothing(cfg, controller, actor_mode, ticp_mode):
+    long_hold = cfg.replace(**{"reference.amplitude_hold_s": 1000.0,  # no amplitude draw inside
+                               "edge.actor_mode": actor_mode, "edge.ticp_mode": ticp_mode})
     node = EdgeNode(long_hold, controller=controller, timer=time.perf_counter_ns)
     node.offer_weights(_blob(node), 1)
     phis = _readings(12_000)
@@ -287,3 +354,22 @@ def test_warm_up_leaves_the_node_as_if_fresh(cfg):
     assert warmed.counters == fresh.counters and warmed.active is None and warmed.version == 0
     for k, phi in enumerate(_readings(50)):
         assert np.array_equal(warmed.step(k, phi, 0.0), fresh.step(k, phi, 0.0))
+
+
+def test_gain_mode_scales_the_controller_and_needs_relative_ticp(cfg):
+    with pytest.raises(ConfigError, match=r"edge\.ticp_mode"):
+        EdgeNode(cfg.replace(**{"edge.actor_mode": "gain"}))  # the fixture's additive ε_TICP
+    gain = cfg.replace(**{"edge.actor_mode": "gain", "edge.ticp_mode": "relative"})
+    node, plain = EdgeNode(gain), EdgeNode(gain, classical_only=True)
+    node.offer_weights(_blob(node, seed=2), 1)
+    weights = decode_blob(_blob(node, seed=2), node.shape)
+    ref, out = NumpyActor(node.shape), np.zeros(4)
+    for k, phi in enumerate(_readings(40) * 0.05):
+        action = node.step(k, phi, 0.0).copy()
+        base = plain.step(k, phi, 0.0)
+        u = node.transition[node.layout.action]  # the row carries the gain change
+        if node.transition[tr.SOURCE] == tr.SOURCE_ACTOR:
+            assert np.allclose(u, ref.infer(weights, node.state, out))
+        else:
+            assert np.all(np.abs(u) <= cfg.edge.ticp)
+        assert np.allclose(action, np.clip(base * (1.0 + u), -1.0, 1.0))

@@ -1,8 +1,9 @@
 """Convergence: CRL2RT(PID) beats PID alone within a short deterministic run, on two seeds.
 
 Each seed runs in its own process (both cores), ~100 s. The margin (10 % lower last-quarter
-cost) is far inside what the runs reach (docs/learning.md: 24-40 % at 30 000 steps), so a
-pass does not hang on the luck of a seed; every run must also be free of damage events.
+cost) is well inside what the runs reach with the shipped config (the residual actor,
+docs/learning.md), so a pass does not hang on the luck of a seed; every run must also be free
+of damage events.
 """
 
 from __future__ import annotations

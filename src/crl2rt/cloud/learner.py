@@ -115,6 +115,10 @@ class Learner:
         critic_loss.backward()
         self.critic_opt.step()
 
+        if lc.actor_lr_half_life_steps:  # annealed with the edge's ε_TICP, on the same clock
+            lr = lc.actor_lr * 0.5 ** (self.counters.rows / lc.actor_lr_half_life_steps)
+            for group in self.actor_opt.param_groups:
+                group["lr"] = lr
         s = b["s"][: lc.actor_batch]
         actor_loss = self.critic(torch.cat((s, self.actor(s)), 1)).mean()
         self.actor_opt.zero_grad(set_to_none=True)

@@ -236,6 +236,9 @@ class EdgeConfig:
     classical_steps: int = param(lo=1, hi=1000, source="paper")
     actor_steps: int = param(lo=0, hi=1000, source="paper")
     ticp: float = param(lo=0, hi=1, source="calibrated")
+    ticp_mode: str = param(choices=("additive", "relative"), source="calibrated")
+    ticp_half_life_steps: int = param(lo=0, hi=10**9, source="assumed")
+    actor_mode: str = param(choices=("direct", "residual", "gain"), source="calibrated")
     shield_deg: float = param(lo=0, hi=180, source="assumed", unit="deg")
     gc_freeze: bool = param(source="assumed")
 
@@ -257,6 +260,7 @@ class LearnerConfig:
     critic_batch: int = param(lo=1, hi=65536, source="paper")
     actor_batch: int = param(lo=1, hi=65536, source="paper")
     start_step: int = param(lo=1, hi=10_000_000, source="paper")
+    actor_lr_half_life_steps: int = param(lo=0, hi=10**9, source="assumed")
     init_gain: float = param(lo=0, lo_open=True, hi=10, source="paper")
     output_init_scale: float = param(lo=0, hi=10, source="calibrated")
     device: str = param(choices=("auto", "cpu", "cuda"), source="assumed")

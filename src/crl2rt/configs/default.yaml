@@ -110,13 +110,16 @@ edge:                      # time-interleaving, Alg. 1
   controller: pid          # the classical controller in the interleave: pid | apid | mrac
   classical_steps: 1       # classical steps per cycle (even k with the paper's 1:1)  [paper]
   actor_steps: 1           # actor steps per cycle (odd k); 0 = classical only        [paper]
-  ticp: 0.3                # ε_TICP, Eq. 55: offset in [-ε, ε] on classical actions  [calibrated]
+  ticp: 0.3                # ε_TICP, Eq. 55: perturbation drawn uniformly in [-ε, ε]      [calibrated]
+  ticp_mode: relative      # relative: a (1 + u), the controller's capability scaled | additive: a + u [calibrated]
+  ticp_half_life_steps: 0  # ε_TICP halves every this many steps; 0 = constant               [assumed]
+  actor_mode: residual     # residual: added to the controller's action | direct: the action (Eq. 39) | gain [calibrated]
   shield_deg: 45.0         # actor's turn given to the classical controller while |E| > this; 0 = off [assumed]
   gc_freeze: true          # gc.freeze() after start-up, collector off in the loop
 
 learner:                   # Section VI-B
   gamma: 0.9               # discount                                         [paper]
-  actor_lr: 1.0e-5         # Lion; the paper's 0.015 damages the plant here (docs/learning.md) [calibrated]
+  actor_lr: 3.0e-6         # Lion; the paper's 0.015 damages the plant here (docs/learning.md) [calibrated]
   critic_lr: 3.0e-4        # Lion; the paper's 0.0015 likewise                [calibrated]
   lion_betas: [0.9, 0.99]  # lion-pytorch defaults                            [lit]
   weight_decay: 0.0
@@ -124,6 +127,7 @@ learner:                   # Section VI-B
   critic_batch: 512        #                                                  [paper]
   actor_batch: 16          #                                                  [paper]
   start_step: 10           # training starts once this many transitions exist [paper]
+  actor_lr_half_life_steps: 0  # actor_lr halves every this many transitions; 0 = constant [assumed]
   init_gain: 1.0           # Xavier-uniform gain, zero biases                 [paper]
   output_init_scale: 0.01  # extra factor on the actor's last layer at init: starts near zero [calibrated]
   device: auto             # auto | cpu | cuda

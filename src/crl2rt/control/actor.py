@@ -137,10 +137,17 @@ class NumpyActor:
         """Write mu(state) into ``out`` (float64, length of the last layer) and return it."""
         x = self._input
         x[:] = state
-        for w, b, act, h in zip(weights.weights, weights.biases, weights.activations,
-                                self._buffers, strict=True):
-            np.matmul(w, x, out=h)
-            h += b
+        ws = weights.weights
+        bs = weights.biases
+        acts = weights.activations
+        buffers = self._buffers
+        if len(ws) != len(buffers):
+            raise ValueError(f"weights have {len(ws)} layers, this actor {len(buffers)}")
+        for i in range(len(buffers)):  # indexed, not zip: no tuple per layer on the step path
+            h = buffers[i]
+            np.matmul(ws[i], x, out=h)
+            h += bs[i]
+            act = acts[i]
             if act == "tanh":
                 np.tanh(h, out=h)
             elif act == "relu":

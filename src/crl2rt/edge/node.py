@@ -7,8 +7,12 @@ actor_steps`` steps, the first are classical; the paper's 1:1 gives even k class
 actor). Safety: every action is clamped to [-1, 1]; an actor output that is not finite is
 replaced by the classical action for that step and counted (``fallbacks``), and so is the
 actor's turn while some wing's tracking error exceeds ``edge.shield_deg`` (``shielded``).
-In the classical slots a seeded offset drawn uniformly in [-ε, ε] is added to the classical
-action (ε_TICP, Eq. 55: the perturbed time-interleaved capability). New weights are
+In the classical slots the classical action is perturbed by u, drawn per wing uniformly in
+[-ε, ε] (ε_TICP, Eq. 55): a (1 + u) (``edge.ticp_mode: relative``) or a + u (``additive``),
+ε halving every ``edge.ticp_half_life_steps`` if set. In the actor slots the actor's output
+is the action (``edge.actor_mode: direct``, Eq. 39), or is added to the controller's own
+action for that step (``residual``) or scales it (``gain``); the transition row then carries
+the action in the actor's terms (the deviation from the controller's action, or the gain). New weights are
 validated by ``offer_weights`` off the per-step path and installed by one reference swap in
 the next classical slot (Eq. 37); the previous version is kept for ``rollback``.
 
@@ -34,20 +38,26 @@ from crl2rt.control.cpg import CPG
 from crl2rt.control.state import StateBuilder
 from crl2rt.edge import transition as tr
 from crl2rt.edge.telemetry import StageTelemetry
-from crl2rt.errors import WeightBlobError
+from crl2rt.errors import ConfigError, WeightBlobError
 
 TICP_BLOCK = 4096  # perturbation offsets drawn per refill
 MAX_SKIP = 2000  # readings lost in a row beyond which the node restarts the life (1 s at 2 kHz)
 
 
+ACTOR_MODES = ("direct", "residual", "gain")  # edge.actor_mode, numbered for the kernel
+
+
 @numba.njit(cache=True)
-def _clamp_checked(action: np.ndarray) -> bool:
-    """Clamp in place to [-1, 1]; False (and the action untouched) if any value is not finite."""
+def _apply_actor(action: np.ndarray, base: np.ndarray, mode: int) -> bool:
+    """The actor's output mu (in ``action``) made the applied action, in place and clamped to
+    [-1, 1]: mu (direct), base + mu (residual) or base (1 + mu) (gain). False, and the action
+    untouched, if any value of mu is not finite."""
     for i in range(action.shape[0]):
         if not math.isfinite(action[i]):
             return False
     for i in range(action.shape[0]):
-        action[i] = min(1.0, max(-1.0, action[i]))
+        a = action[i] if mode == 0 else base[i] + action[i] if mode == 1 else base[i] * (1.0 + action[i])
+        action[i] = min(1.0, max(-1.0, a))
     return True
 
 
@@ -64,9 +74,10 @@ def _copy_finite(src: np.ndarray, dst: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _perturb_clamp(action: np.ndarray, offsets: np.ndarray) -> None:
+def _perturb_clamp(action: np.ndarray, offsets: np.ndarray, relative: bool) -> None:
     for i in range(action.shape[0]):
-        action[i] = min(1.0, max(-1.0, action[i] + offsets[i]))
+        u = offsets[i] * action[i] if relative else offsets[i]
+        action[i] = min(1.0, max(-1.0, action[i] + u))
 
 
 @dataclass
@@ -102,6 +113,12 @@ class EdgeNode:
         self.classical_steps = e.classical_steps
         self.forced_classical = classical_only or e.actor_steps == 0
         self.ticp = e.ticp
+        self.ticp_relative = e.ticp_mode == "relative"
+        self.actor_mode = e.actor_mode
+        self._mode_index = ACTOR_MODES.index(e.actor_mode)
+        if e.actor_mode == "gain" and e.ticp_mode != "relative":
+            raise ConfigError("edge.ticp_mode", e.ticp_mode,
+                              "edge.actor_mode gain explores in the gain: use relative")
         self.dt = cfg.sim.dt
         self.cost_scale = cfg.task.cost_scale
         self.damage_limit = damage_limit_rad(cfg.task.damage_deg)
@@ -119,6 +136,8 @@ class EdgeNode:
         self.transition = np.zeros(self.layout.width)
         self.state = self.transition[self.layout.state]  # s_k, a view into the row
         self.action = np.zeros(tr.N_ACTIONS)
+        self._base = np.zeros(tr.N_ACTIONS)  # the classical controller's own action this step
+        self._row_action = self.transition[self.layout.action]
         self._last_action = np.zeros(tr.N_ACTIONS)
         self._phi = np.zeros(tr.N_ACTIONS)
         self._rng = np.random.default_rng(cfg.seed if seed is None else seed)
@@ -266,13 +285,21 @@ class EdgeNode:
                       and (step_index - self._origin) % self.cycle >= self.classical_steps)
         if actor_slot:
             shielded = self.shield_rad > 0.0 and is_damage(ref, phi, self.shield_rad)
+            mode = self.actor_mode
+            if mode != "direct":  # the controller runs every step; the actor adjusts its action
+                self._classical(step_index, ref, phi, action, perturb=False)
             if not shielded:
                 self.actor.infer(self.active, self.state, action)
-            if not shielded and _clamp_checked(action):
+                self._row_action[:] = action
+            if not shielded and _apply_actor(action, self._base, self._mode_index):
                 source = tr.SOURCE_ACTOR
                 c.actor += 1
             else:
-                self._classical(step_index, ref, phi, action, perturb=False)
+                if mode != "direct":
+                    action[:] = self._base
+                    self._row_action[:] = 0.0
+                else:
+                    self._classical(step_index, ref, phi, action, perturb=False)
                 source = tr.SOURCE_FALLBACK
                 if shielded:
                     c.shielded += 1
@@ -299,7 +326,12 @@ class EdgeNode:
         row[tr.STEP] = step_index
         row[tr.SOURCE] = source
         row[tr.VERSION] = self.version
-        row[self.layout.action] = action
+        # what the learner sees as the action: the action itself (direct), the deviation from
+        # the controller's own action (residual), or the gain change u of a = base (1 + u)
+        if self.actor_mode == "residual":
+            np.subtract(action, self._base, out=self._row_action)
+        elif self.actor_mode == "direct":
+            self._row_action[:] = action
         t5 = timer() if timer else 0
         cpg.advance()
         if timer:
@@ -314,17 +346,27 @@ class EdgeNode:
         dt = (step_index - self._last_classical) * self.dt
         self._last_classical = step_index
         self.controller.act(ref, self.cpg.next, phi, dt, action)
+        self._base[:] = action
         if perturb and self.ticp > 0.0:
             if self._offset_index == TICP_BLOCK:
                 self._refill_offsets()
-            _perturb_clamp(action, self._offsets[self._offset_index])
+            self._row_action[:] = self._offsets[self._offset_index]  # gain mode's u
+            _perturb_clamp(action, self._offsets[self._offset_index], self.ticp_relative)
             self._offset_index += 1
+        else:
+            self._row_action[:] = 0.0
+
+    def ticp_now(self) -> float:
+        """ε_TICP at this point of the life: halved every ``edge.ticp_half_life_steps``."""
+        half_life = self.cfg.edge.ticp_half_life_steps
+        return self.ticp * 0.5 ** (self.counters.steps / half_life) if half_life else self.ticp
 
     def _refill_offsets(self) -> None:
         g = self._offsets
+        eps = self.ticp_now()  # constant over one block of draws
         self._rng.random(out=g)
-        g *= 2.0 * self.ticp
-        g -= self.ticp
+        g *= 2.0 * eps
+        g -= eps
         self._offset_index = 0
 
     def _record(self, stage: int, nanoseconds: int) -> None:

@@ -53,10 +53,12 @@ PRESETS = {
     "quick": Preset(20_000, 20_000, ("load1-60hz",),
                     about="20 000 steps per cell; TD3/SAC on load1-60hz"),
     # the paper's 450 000-step single life; the learner at one update per 8 control steps
-    # (the asynchronous cloud's rate on this machine) so that the matrix fits about an hour
-    "paper": Preset(450_000, 450_000, ("load1-60hz",), (("runner.updates_per_step", 0.125),),
+    # (the asynchronous cloud's rate on this machine) so that the matrix fits about an hour,
+    # and composer segments of 8 000 steps: 1 000 gradient steps each, as in quick
+    "paper": Preset(450_000, 450_000, ("load1-60hz",),
+                    (("runner.updates_per_step", 0.125), ("composer.segment_steps", 8000)),
                     about="450 000 steps per cell, 1 learner update per 8 steps (TD3/SAC too), "
-                    "TD3/SAC on load1-60hz"),
+                    "segments of 1 000 updates, TD3/SAC on load1-60hz"),
     # seconds: for tests and a first look
     "smoke": Preset(2_000, 1_000, ("load1-60hz",), about="2 000 steps per cell"),
 }
