@@ -12,9 +12,10 @@ In the classical slots the classical action is perturbed by u, drawn per wing un
 ε halving every ``edge.ticp_half_life_steps`` if set. In the actor slots the actor's output
 is the action (``edge.actor_mode: direct``, Eq. 39), or is added to the controller's own
 action for that step (``residual``) or scales it (``gain``); the transition row then carries
-the action in the actor's terms (the deviation from the controller's action, or the gain). New weights are
-validated by ``offer_weights`` off the per-step path and installed by one reference swap in
-the next classical slot (Eq. 37); the previous version is kept for ``rollback``.
+the action in the actor's terms (the deviation from the controller's action, or the gain).
+New weights are validated by ``offer_weights`` off the per-step path and installed by one
+reference swap in the next classical slot (Eq. 37); the previous version is kept for
+``rollback``.
 
 Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
 with the ``timer`` the entry point passes (``time.perf_counter_ns``) or not at all. After
@@ -114,8 +115,8 @@ class EdgeNode:
         self.forced_classical = classical_only or e.actor_steps == 0
         self.ticp = e.ticp
         self.ticp_relative = e.ticp_mode == "relative"
-        self.actor_mode = e.actor_mode
-        self._mode_index = ACTOR_MODES.index(e.actor_mode)
+        self._mode = ACTOR_MODES.index(e.actor_mode)  # 0 direct, 1 residual, 2 gain
+        self._gain = e.actor_mode == "gain"  # the row's action is u, written where u is chosen
         if e.actor_mode == "gain" and e.ticp_mode != "relative":
             raise ConfigError("edge.ticp_mode", e.ticp_mode,
                               "edge.actor_mode gain explores in the gain: use relative")
@@ -285,19 +286,21 @@ class EdgeNode:
                       and (step_index - self._origin) % self.cycle >= self.classical_steps)
         if actor_slot:
             shielded = self.shield_rad > 0.0 and is_damage(ref, phi, self.shield_rad)
-            mode = self.actor_mode
-            if mode != "direct":  # the controller runs every step; the actor adjusts its action
+            direct = self._mode == 0
+            if not direct:  # the controller runs every step; the actor adjusts its action
                 self._classical(step_index, ref, phi, action, perturb=False)
             if not shielded:
                 self.actor.infer(self.active, self.state, action)
-                self._row_action[:] = action
-            if not shielded and _apply_actor(action, self._base, self._mode_index):
+                if self._gain:
+                    self._row_action[:] = action
+            if not shielded and _apply_actor(action, self._base, self._mode):
                 source = tr.SOURCE_ACTOR
                 c.actor += 1
             else:
-                if mode != "direct":
+                if not direct:
                     action[:] = self._base
-                    self._row_action[:] = 0.0
+                    if self._gain:
+                        self._row_action[:] = 0.0
                 else:
                     self._classical(step_index, ref, phi, action, perturb=False)
                 source = tr.SOURCE_FALLBACK
@@ -328,9 +331,9 @@ class EdgeNode:
         row[tr.VERSION] = self.version
         # what the learner sees as the action: the action itself (direct), the deviation from
         # the controller's own action (residual), or the gain change u of a = base (1 + u)
-        if self.actor_mode == "residual":
+        if self._mode == 1:
             np.subtract(action, self._base, out=self._row_action)
-        elif self.actor_mode == "direct":
+        elif self._mode == 0:
             self._row_action[:] = action
         t5 = timer() if timer else 0
         cpg.advance()
@@ -350,10 +353,12 @@ class EdgeNode:
         if perturb and self.ticp > 0.0:
             if self._offset_index == TICP_BLOCK:
                 self._refill_offsets()
-            self._row_action[:] = self._offsets[self._offset_index]  # gain mode's u
-            _perturb_clamp(action, self._offsets[self._offset_index], self.ticp_relative)
+            offsets = self._offsets[self._offset_index]
+            if self._gain:
+                self._row_action[:] = offsets
+            _perturb_clamp(action, offsets, self.ticp_relative)
             self._offset_index += 1
-        else:
+        elif self._gain:
             self._row_action[:] = 0.0
 
     def ticp_now(self) -> float:
