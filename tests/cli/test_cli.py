@@ -129,6 +129,14 @@ def test_experiment_and_soak_refuse_bad_arguments(capsys):
         assert exc.value.code == 2 and says in capsys.readouterr().err, argv
 
 
+def test_experiment_refuses_a_bad_override_before_running_a_cell(tmp_path, capsys):
+    out = tmp_path / "ex"
+    assert main(["experiment", "--preset", "smoke", "--set", "composer.noise_explore=-1",
+                 "--quiet", "--out", str(out)]) == 2
+    assert "composer.noise_explore" in capsys.readouterr().err
+    assert not (out / "cells").exists()
+
+
 def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     pytest.importorskip("torch")
     out = tmp_path / "ex"
@@ -139,3 +147,4 @@ def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     assert "Table 11 analog" in capsys.readouterr().out
     saved = json.loads((out / "results.json").read_text())
     assert {c["mode"] for c in saved["cells"]} == {"classical", "crl2rt"}
+    assert saved["meta"]["overrides"] == {}

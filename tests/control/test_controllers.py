@@ -92,6 +92,53 @@ def test_mrac_identifies_an_arx_plant_by_rls(cfg):
     assert np.allclose(mrac.theta, [a0, a1, b, c], atol=1e-3)
 
 
+def test_mrac_covariance_stays_symmetric_and_positive_under_poor_excitation(cfg):
+    """A pure sinusoid excites the AR model poorly: forgetting winds P up in the unexcited
+    directions. P must stay symmetric and positive definite (it once drifted indefinite after
+    about 25 000 steps and the estimate of b changed sign: a cost burst of 10-35x)."""
+    mrac = make_controller("mrac", cfg.controllers)
+    a0, a1, b, c = 1.9, -0.95, 0.05, 0.001
+    y = np.zeros((3, 4))
+    out = np.empty(4)
+    worst_asym, least_eig = 0.0, np.inf
+    for k in range(60_000):
+        ref = 0.5 * np.sin(2 * np.pi * k / 100) * np.ones(4)
+        mrac.measure(y[0])
+        mrac.act(ref, ref, y[0], DT, out)
+        mrac.observe(out)
+        y = np.roll(y, 1, axis=0)
+        y[0] = a0 * y[1] + a1 * y[2] + b * out + c
+        if k % 500 == 499:
+            p = mrac.cov
+            worst_asym = max(worst_asym, float(np.max(np.abs(p - p.transpose(0, 2, 1)))))
+            least_eig = min(least_eig, float(np.min(np.linalg.eigvalsh(p))))
+    assert worst_asym == 0.0
+    assert least_eig > 0.0
+    assert np.allclose(mrac.theta[:, 2], b, rtol=0.05)
+
+
+def test_mrac_on_the_plant_keeps_a_positive_definite_covariance():
+    """The real plant at 20 Hz: the old update drove P indefinite within 30 000 steps."""
+    from crl2rt.config import load_config
+    from crl2rt.edge.node import EdgeNode
+    from crl2rt.plant.simulator import Plant
+    from crl2rt.runtime.classical import advance
+
+    cfg = load_config(condition="load1-20hz")
+    plant, node = Plant(cfg), EdgeNode(cfg, controller="mrac", classical_only=True)
+    phi = plant.reset()
+    node.reset(phi)
+    least_eig, b_range = np.inf, [np.inf, -np.inf]
+    for k in range(40_000):
+        phi = advance(plant, node, node.step(k, phi, 0.0), k)
+        if k % 250 == 249:
+            least_eig = min(least_eig, float(np.min(np.linalg.eigvalsh(node.controller.cov))))
+            b_est = node.controller.theta[:, node.controller.order]
+            b_range = [min(b_range[0], b_est.min()), max(b_range[1], b_est.max())]
+    assert least_eig > 0.0
+    assert b_range[0] > 0.05 and b_range[1] < 0.15  # b near 0.084 throughout, never a burst
+
+
 def test_unknown_controller_lists_the_registry(cfg):
     with pytest.raises(ConfigError, match="apid"):
         make_controller("lqr", cfg.controllers)

@@ -24,6 +24,13 @@ def test_the_paper_preset_runs_the_papers_450000_steps():
     assert all(c.steps == 450_000 for c in cells_for("paper"))
 
 
+def test_overrides_join_the_presets_own_and_the_users_value_wins():
+    cells = cells_for("paper", overrides=(("composer.segment_steps", 2000), ("learner.actor_lr", 1e-6)))
+    assert dict(cells[0].overrides) == {"runner.updates_per_step": 0.125,
+                                        "composer.segment_steps": 2000, "learner.actor_lr": 1e-6}
+    assert cells_for("paper")[0].overrides == PRESETS["paper"].overrides  # old runs still resume
+
+
 def test_a_classical_cell_runs_and_its_summary_marks_it_finished(tmp_path):
     cell = Cell("load1-60hz", "pid", "classical", 0, 2 * CURVE_BIN)
     row, curve = run_cell(cell)

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from crl2rt.cli.args import choices_list, positive
+from crl2rt.cli.args import choices_list, overrides, positive
 from crl2rt.paper import CONDITIONS, CONTROLLERS
 
 
@@ -31,17 +31,21 @@ def _seeds(text: str) -> list[int]:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
+    from crl2rt.config import load_config
     from crl2rt.experiment import latency, tables
     from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
     from crl2rt.experiment.engine import run_matrix
 
     rl = [] if args.rl and "none" in args.rl else args.rl or list(RL_AGENTS)
-    cells = cells_for(args.preset, args.seeds, args.conditions, args.controllers, rl, args.steps)
+    extra = overrides(args.set)
+    load_config(overrides={**dict(PRESETS[args.preset].overrides), **extra})  # bad keys fail here
+    cells = cells_for(args.preset, args.seeds, args.conditions, args.controllers, rl, args.steps,
+                      tuple(extra.items()))
     out = Path(args.out or f"runs/experiment-{args.preset}")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     print(f"crl2rt experiment: preset {args.preset} ({PRESETS[args.preset].about}); {len(cells)} "
-          f"cells into {out}", file=sys.stderr)
+          f"cells into {out}" + "".join(f"; {k}={v}" for k, v in extra.items()), file=sys.stderr)
     rows = run_matrix(cells, out, args.workers, args.ray, progress=not args.quiet)
     matrix_s = time.perf_counter() - started
     t11, records = tables.table11(rows)
@@ -54,7 +58,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                   file=sys.stderr)
         t7 = latency.table7(latency.measure(args.latency_steps))
         (out / "table7.md").write_text(t7)
-    meta = {"preset": args.preset, "seeds": args.seeds, "cells": len(cells),
+    meta = {"preset": args.preset, "seeds": args.seeds, "cells": len(cells), "overrides": extra,
             "matrix_wall_s": matrix_s, "total_wall_s": time.perf_counter() - started,
             "workers": args.workers or os.cpu_count(), "engine": "ray" if args.ray else "local",
             "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
@@ -101,6 +105,10 @@ def add_parser(sub) -> None:
                     help="local worker processes (default: one per CPU)")
     ex.add_argument("--ray", metavar="ADDRESS", default=None,
                     help="run the cells on Ray: a cluster address, 'auto', or 'local' to start one here")
+    ex.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config value in every cell, after the preset's own, e.g. "
+                    "--set composer.noise_explore=0.05 (part of each cell's spec: a re-run with "
+                    "other values runs the cells again)")
     ex.add_argument("--no-latency", action="store_true", help="skip the Table 7 measurement")
     ex.add_argument("--latency-steps", type=positive(int), default=20_000,
                     help="steps of each Table 7 measurement (default 20000)")

@@ -65,14 +65,17 @@ PRESETS = {
 
 
 def cells_for(preset: str, seeds=(0,), conditions=CONDITIONS, controllers=CONTROLLERS,
-              rl_agents=RL_AGENTS, steps: int | None = None) -> list[Cell]:
+              rl_agents=RL_AGENTS, steps: int | None = None,
+              overrides: tuple[tuple[str, Any], ...] = ()) -> list[Cell]:
+    """The preset's cells; ``overrides`` (config key, value) apply after the preset's own."""
     p = PRESETS[preset]
     n = steps or p.steps
-    cells = [Cell(c, k, mode, s, n, p.overrides) for s in seeds for c in conditions
+    spec = tuple(dict((*p.overrides, *overrides)).items())
+    cells = [Cell(c, k, mode, s, n, spec) for s in seeds for c in conditions
              for k in controllers for mode in ("classical", "crl2rt")]
     rl_n = min(steps, p.rl_steps) if steps else p.rl_steps
     rl_conditions = [c for c in p.rl_conditions if c in conditions]
-    cells += [Cell(c, a, "rl", s, rl_n, p.overrides) for s in seeds for c in rl_conditions
+    cells += [Cell(c, a, "rl", s, rl_n, spec) for s in seeds for c in rl_conditions
               for a in rl_agents]
     return cells
 

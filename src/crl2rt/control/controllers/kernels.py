@@ -87,14 +87,20 @@ def rls_measure(theta: np.ndarray, cov: np.ndarray, reg: np.ndarray, order: int,
             for r in range(dim):
                 gain[r] = p_psi[r] / denom
                 theta[i, r] += gain[r] * innovation
-            ok = True
+            # P <- (P - P psi psi' P / denom) / lam on the upper triangle, mirrored: P stays
+            # symmetric in floating point, else its asymmetry grows under forgetting until P is
+            # indefinite and the estimates burst (b changed sign; docs/plant-model.md)
+            ok = denom > 0.0
             trace = 0.0
             for r in range(dim):
-                for c in range(dim):
-                    v = (p[r, c] - gain[r] * p_psi[c]) / lam
+                for c in range(r, dim):
+                    v = (p[r, c] - p_psi[r] * p_psi[c] / denom) / lam
                     p[r, c] = v
+                    p[c, r] = v
                     if not math.isfinite(v):
                         ok = False
+                if p[r, r] <= 0.0:
+                    ok = False
                 trace += p[r, r]
             if not ok or trace > cap:
                 for r in range(dim):
