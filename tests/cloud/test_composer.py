@@ -69,8 +69,18 @@ def test_partial_update_on_faster_descent_with_larger_spread(composer):
     assert d.branch == "partial"
     beta = composer.cfg.beta
     expected = start + beta * (np.full(6, 5.0) - start)
-    resid = d.theta - expected  # the noise: sd 0.064 * |theta_end| = 0.32
-    assert not np.allclose(resid, 0) and np.all(np.abs(resid) < 6 * 0.064 * 5.0)
+    resid = d.theta - expected  # the noise: sd 0.064 * noise_scale * |theta_end|
+    sd = composer.cfg.noise_partial * composer.cfg.noise_scale * 5.0
+    assert not np.allclose(resid, 0) and np.all(np.abs(resid) < 6 * sd)
+
+
+def test_noise_scale_multiplies_every_branch_noise(cfg):
+    draws = {}
+    for scale in (1.0, 0.25, 0.0):
+        c = PolicyComposer(cfg.replace(**{"composer.noise_scale": scale}).composer, GAMMA, seed=0)
+        draws[scale] = c.noise(0.2, np.full(1000, 5.0))
+    assert np.allclose(draws[0.25], 0.25 * draws[1.0]) and np.std(draws[1.0]) == pytest.approx(1.0, rel=0.1)
+    assert not np.any(draws[0.0])
 
 
 def test_slow_drops_the_updates_and_adds_small_noise(composer):

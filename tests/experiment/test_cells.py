@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -41,6 +43,11 @@ def test_a_classical_cell_runs_and_its_summary_marks_it_finished(tmp_path):
     assert finished(cell, tmp_path)["cost_last_quarter"] == pytest.approx(row["cost_last_quarter"])
     longer = Cell("load1-60hz", "pid", "classical", 0, 3 * CURVE_BIN)
     assert finished(longer, tmp_path) is None  # another spec: not the same cell's result
+    summary = tmp_path / cell.name / "summary.json"
+    saved = json.loads(summary.read_text())
+    assert saved["config_hash"] == cell.config().hash()
+    summary.write_text(json.dumps({**saved, "config_hash": "0" * 16}))
+    assert finished(cell, tmp_path) is None  # run under other defaults: run it again
 
 
 @pytest.mark.slow

@@ -20,7 +20,8 @@ Our reading (docs/learning.md), cost minimised throughout:
   faster descent but larger spread -> **partial**: theta_j + beta * updates + noise(0.064);
   no faster descent, no larger spread -> **slow**: drop the updates, theta_j + noise(0.04);
   no faster descent and larger spread -> **explore** around the best: best + noise(0.2).
-- noise(sigma, theta): zero-mean Gaussian, standard deviation sigma * |theta| elementwise.
+- noise(sigma, theta): zero-mean Gaussian, standard deviation sigma * |theta| elementwise,
+  sigma the branch's scale times ``noise_scale`` (1 = the paper's scales).
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ class PolicyComposer:
         self.theta_start = theta.copy()
 
     def noise(self, sigma: float, theta: np.ndarray) -> np.ndarray:
+        sigma *= self.cfg.noise_scale
         return sigma * np.abs(theta) * self.rng.standard_normal(theta.shape)
 
     def end_segment(self, costs: np.ndarray, theta_end: np.ndarray) -> Decision:

@@ -278,6 +278,7 @@ class ComposerConfig:
     noise_partial: float = param(lo=0, hi=10, source="paper")
     noise_slow: float = param(lo=0, hi=10, source="paper")
     noise_explore: float = param(lo=0, hi=10, source="paper")
+    noise_scale: float = param(lo=0, hi=10, source="calibrated")  # factor on the three above
 
 
 @dataclass(frozen=True)

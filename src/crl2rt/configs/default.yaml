@@ -141,6 +141,8 @@ composer:                  # Alg. 2
   noise_partial: 0.064     # noise scales of the four branches                [paper]
   noise_slow: 0.04         #                                                  [paper]
   noise_explore: 0.2       #                                                  [paper]
+  noise_scale: 0.25        # factor on the three: the paper's went with an actor_lr 5000x ours,
+                           # at ours they outran the gradient (docs/learning.md) [calibrated]
 
 runner:                    # in-process stand-ins for the asynchronous cloud
   updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)

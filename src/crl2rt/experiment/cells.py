@@ -6,7 +6,7 @@ agent (td3, sac from stable-baselines3) run ``rl`` on the Gymnasium environment.
 one single life of ``steps`` control steps (a damage event is counted and the life restarts).
 ``run_cell`` returns the cell's row (of results.csv) and its curve (mean cost per ``CURVE_BIN``
 steps); ``save_cell`` writes them to the cell's directory (``curve.npy``, ``summary.json``); a
-directory with a summary of the same spec is a finished cell.
+directory with a summary of the same spec and config hash is a finished cell.
 """
 
 from __future__ import annotations
@@ -37,6 +37,12 @@ class Cell:
     @property
     def name(self) -> str:
         return f"{self.condition}-{self.agent}-{self.mode}-s{self.seed}"
+
+    def config(self):
+        """The effective config of the cell: defaults, the condition, overrides, seed."""
+        from crl2rt.config import load_config
+
+        return load_config(condition=self.condition, overrides=dict(self.overrides)).replace(seed=self.seed)
 
 
 @dataclass(frozen=True)
@@ -87,10 +93,8 @@ def _curve(costs: np.ndarray) -> np.ndarray:
 
 def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
     """Run one cell: its row and its cost curve. ``progress(n)`` every 1000 steps."""
-    from crl2rt.config import load_config
-
     started = time.perf_counter()
-    cfg = load_config(condition=cell.condition, overrides=dict(cell.overrides)).replace(seed=cell.seed)
+    cfg = cell.config()
     if cell.mode == "rl":
         from crl2rt.experiment.sb3 import run_sb3
 
@@ -105,7 +109,7 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
            "mode": cell.mode, "seed": cell.seed, "steps": len(costs),
            "cost_last_quarter": float(np.mean(costs[-max(1, len(costs) // 4) :])),
            "cost_mean": float(np.mean(costs)), "damage_events": int(damage), "updates": int(updates),
-           "wall_s": time.perf_counter() - started}
+           "wall_s": time.perf_counter() - started, "config_hash": cfg.hash()}
     return row, _curve(np.asarray(costs))
 
 
@@ -124,7 +128,7 @@ def load_curve(cell_name: str, cells_dir: str | Path) -> np.ndarray:
 
 
 def finished(cell: Cell, out_dir: str | Path) -> dict[str, Any] | None:
-    """The row of a finished cell with the same spec, or None."""
+    """The row of a finished cell with the same spec and effective config, or None."""
     path = Path(out_dir) / cell.name / "summary.json"
     if not path.exists():
         return None
@@ -135,4 +139,6 @@ def finished(cell: Cell, out_dir: str | Path) -> dict[str, Any] | None:
     spec = saved.pop("cell_spec", None)
     if spec is None or spec["steps"] != cell.steps or [list(o) for o in cell.overrides] != spec["overrides"]:
         return None  # another preset's cell under the same name: run it again
+    if saved.get("config_hash") != cell.config().hash():
+        return None  # the defaults changed since: the saved result is not this cell's
     return saved
