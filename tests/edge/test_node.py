@@ -308,18 +308,18 @@ def test_steps_allocate_nothing(cfg, controller, actor_mode, ticp_mode):
     try:
         for k in range(2000, 2100):  # counters (Python ints) are now objects made while tracing
             node.step(steps[k], phis[k], 0.0)
-        before = tracemalloc.take_snapshot()
         start, _ = tracemalloc.get_traced_memory()
         tracemalloc.reset_peak()
         for k in range(2100, 12_000):
             node.step(steps[k], phis[k], 0.0)
-        _, peak = tracemalloc.get_traced_memory()
-        after = tracemalloc.take_snapshot()
+        end, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    grown = [d for d in after.compare_to(before, "filename")
-             if "crl2rt" in d.traceback[0].filename and d.size_diff > 0]
-    assert grown == []  # nothing the package allocates survives a step
+    # a step that kept even one small object would keep 9 900 of them (over 270 kB). What may
+    # differ is a few blocks in CPython's free lists (floats, tuples), which tracemalloc counts
+    # as held where they were first made: so bound the growth rather than list the files (the
+    # file-by-file form failed now and then when the machine was loaded, for that reason)
+    assert end - start < 1024
     # only CPython's own short-lived objects (iterators, frames) come and go: bounded, not per step
     assert peak - start < 4096
 

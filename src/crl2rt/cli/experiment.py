@@ -107,7 +107,7 @@ def add_parser(sub) -> None:
                     help="run the cells on Ray: a cluster address, 'auto', or 'local' to start one here")
     ex.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config value in every cell, after the preset's own, e.g. "
-                    "--set composer.noise_explore=0.05 (part of each cell's spec: a re-run with "
+                    "--set composer.noise_scale=1 (part of each cell's spec: a re-run with "
                     "other values runs the cells again)")
     ex.add_argument("--no-latency", action="store_true", help="skip the Table 7 measurement")
     ex.add_argument("--latency-steps", type=positive(int), default=20_000,
