@@ -127,22 +127,29 @@ def test_ticp_halves_every_half_life(cfg):
     assert perturbed.ticp_now() == pytest.approx(cfg.edge.ticp / 16, rel=1e-3)
 
 
-def test_residual_actor_adds_to_the_controller_and_rows_carry_the_deviation(cfg):
-    res = cfg.replace(**{"edge.actor_mode": "residual", "edge.ticp_mode": "relative"})  # defaults
-    node, plain = EdgeNode(res), EdgeNode(res, classical_only=True)
-    node.offer_weights(_blob(node, seed=3), 1)
-    weights = decode_blob(_blob(node, seed=3), node.shape)
+def _beside_the_plain_controller(cfg, seed: int, n: int):
+    """A node with seeded weights and the bare controller on the same small readings, step by
+    step: (node, its action, the controller's own action, the reference actor's mu on the
+    actor's steps or None on the classical ones)."""
+    node, plain = EdgeNode(cfg), EdgeNode(cfg, classical_only=True)
+    node.offer_weights(_blob(node, seed=seed), 1)
+    weights = decode_blob(_blob(node, seed=seed), node.shape)
     ref, out = NumpyActor(node.shape), np.zeros(4)
-    for k, phi in enumerate(_readings(60) * 0.05):
+    for k, phi in enumerate(_readings(n) * 0.05):
         action = node.step(k, phi, 0.0).copy()
         base = plain.step(k, phi, 0.0)  # the controller runs every step in both
-        row = node.transition
-        if row[tr.SOURCE] == tr.SOURCE_ACTOR:
-            expected = np.clip(base + ref.infer(weights, node.state, out), -1.0, 1.0)
-            assert np.array_equal(action, expected)
+        on_actor = node.transition[tr.SOURCE] == tr.SOURCE_ACTOR
+        yield node, action, base, ref.infer(weights, node.state, out) if on_actor else None
+
+
+def test_residual_actor_adds_to_the_controller_and_rows_carry_the_deviation(cfg):
+    res = cfg.replace(**{"edge.actor_mode": "residual", "edge.ticp_mode": "relative"})  # defaults
+    for node, action, base, mu in _beside_the_plain_controller(res, seed=3, n=60):
+        if mu is not None:
+            assert np.array_equal(action, np.clip(base + mu, -1.0, 1.0))
         else:
             assert np.all(np.abs(action - base) <= cfg.edge.ticp + 1e-12)
-        assert np.allclose(row[node.layout.action], action - base, atol=1e-12)
+        assert np.allclose(node.transition[node.layout.action], action - base, atol=1e-12)
     assert node.counters.actor == 30
 
 
@@ -360,16 +367,10 @@ def test_gain_mode_scales_the_controller_and_needs_relative_ticp(cfg):
     with pytest.raises(ConfigError, match=r"edge\.ticp_mode"):
         EdgeNode(cfg.replace(**{"edge.actor_mode": "gain"}))  # the fixture's additive ε_TICP
     gain = cfg.replace(**{"edge.actor_mode": "gain", "edge.ticp_mode": "relative"})
-    node, plain = EdgeNode(gain), EdgeNode(gain, classical_only=True)
-    node.offer_weights(_blob(node, seed=2), 1)
-    weights = decode_blob(_blob(node, seed=2), node.shape)
-    ref, out = NumpyActor(node.shape), np.zeros(4)
-    for k, phi in enumerate(_readings(40) * 0.05):
-        action = node.step(k, phi, 0.0).copy()
-        base = plain.step(k, phi, 0.0)
+    for node, action, base, mu in _beside_the_plain_controller(gain, seed=2, n=40):
         u = node.transition[node.layout.action]  # the row carries the gain change
-        if node.transition[tr.SOURCE] == tr.SOURCE_ACTOR:
-            assert np.allclose(u, ref.infer(weights, node.state, out))
+        if mu is not None:
+            assert np.allclose(u, mu)
         else:
             assert np.all(np.abs(u) <= cfg.edge.ticp)
         assert np.allclose(action, np.clip(base * (1.0 + u), -1.0, 1.0))

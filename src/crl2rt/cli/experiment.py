@@ -31,16 +31,15 @@ def _seeds(text: str) -> list[int]:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from crl2rt.config import load_config
     from crl2rt.experiment import latency, tables
     from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
     from crl2rt.experiment.engine import run_matrix
 
     rl = [] if args.rl and "none" in args.rl else args.rl or list(RL_AGENTS)
     extra = overrides(args.set)
-    load_config(overrides={**dict(PRESETS[args.preset].overrides), **extra})  # bad keys fail here
     cells = cells_for(args.preset, args.seeds, args.conditions, args.controllers, rl, args.steps,
                       tuple(extra.items()))
+    cells[0].config()  # a bad key or value fails here, before any cell runs
     out = Path(args.out or f"runs/experiment-{args.preset}")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
