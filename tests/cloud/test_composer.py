@@ -129,3 +129,36 @@ def test_state_round_trip_continues_identically(composer, cfg):
         a = composer.end_segment(_costs(2.0, spread=0.1, seed=s), np.full(6, 4.0))
         b = twin.end_segment(_costs(2.0, spread=0.1, seed=s), np.full(6, 4.0))
         assert a.branch == b.branch and np.array_equal(a.theta, b.theta)
+
+
+def test_abort_only_once_worse_than_the_best_by_the_margin(composer, cfg):
+    assert not composer.should_abort(_costs(9.0))  # no best yet
+    _prime(composer)  # best Q-bar: 1.0 / (1 - gamma)
+    margin = composer.cfg.abort_margin
+    assert margin > 0
+    assert not composer.should_abort(_costs(1.0 + 0.9 * margin)[:L // 4])
+    assert composer.should_abort(_costs(1.0 + 1.1 * margin)[:L // 4])
+    off = PolicyComposer(cfg.replace(**{"composer.abort_margin": 0.0}).composer, GAMMA, seed=0)
+    off.begin(np.ones(6))
+    _prime(off)
+    assert not off.should_abort(_costs(100.0))
+
+
+def test_abort_returns_the_best_weights_and_starts_a_phase(composer):
+    _prime(composer)
+    best, phase = composer.best_theta.copy(), composer.phase
+    d = composer.abort_segment(_costs(3.0)[:L // 4])
+    assert d.branch == "abort" and np.array_equal(d.theta, best)
+    assert composer.j == 0 and composer.phase == phase + 1 and composer.counts["abort"] == 1
+    assert np.array_equal(composer.theta_start, best)
+    # the next full segment is judged against the aborted one's statistics
+    assert composer.end_segment(_costs(3.0, seed=4), np.full(6, 9.0)).branch != "first"
+
+
+def test_old_state_without_abort_counts_loads(composer, cfg):
+    _prime(composer)
+    state = composer.state_dict()
+    del state["counts"]["abort"]
+    twin = PolicyComposer(cfg.composer, GAMMA, seed=1)
+    twin.load_state_dict(state)
+    assert twin.abort_segment(_costs(3.0)).branch == "abort"

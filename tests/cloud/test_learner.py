@@ -110,3 +110,33 @@ def test_checkpoint_refuses_another_config_and_garbage(cfg, tmp_path):
     junk.write_bytes(b"not a checkpoint")
     with pytest.raises(checkpoint.CheckpointError):
         checkpoint.load(Learner(cfg, "cpu"), junk)
+
+
+def _feed_costs(learner, costs, start=0):
+    lay = learner.replay.layout
+    for k, cost in enumerate(costs, start):
+        row = _row(lay, k, cost, value=0.1)
+        row[learner._command_slice] = 1.0  # a steady reference level
+        learner.observe(row)
+
+
+def test_a_segment_much_worse_than_the_best_ends_at_the_first_check(cfg):
+    c = cfg.replace(**{"composer.segment_steps": 400, "composer.abort_check_fraction": 0.25})
+    learner = Learner(c, "cpu")
+    _feed_costs(learner, [0.1] * 400)  # the first segment sets the best
+    assert learner.counters.segments == 1 and learner.counters.segment_rows == 0
+    _feed_costs(learner, [0.1 * (1 + 2 * c.composer.abort_margin)] * 100, start=400)
+    assert learner.counters.branches.get("abort") == 1 and learner.counters.segment_rows == 0
+    assert np.array_equal(learner._theta(), learner.composer.best_theta)
+    # a segment within the margin runs its full length
+    _feed_costs(learner, [0.1 * (1 + 0.5 * c.composer.abort_margin)] * 399, start=500)
+    assert learner.counters.segments == 2 and learner.counters.segment_rows == 399
+    _feed_costs(learner, [0.1], start=899)
+    assert learner.counters.segments == 3 and learner.counters.segment_rows == 0
+
+
+def test_without_a_margin_segments_run_their_full_length(cfg):
+    c = cfg.replace(**{"composer.segment_steps": 400, "composer.abort_margin": 0.0})
+    learner = Learner(c, "cpu")
+    _feed_costs(learner, [0.1] * 400 + [1.0] * 399)
+    assert learner.counters.segments == 1 and "abort" not in learner.counters.branches

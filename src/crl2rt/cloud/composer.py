@@ -22,6 +22,10 @@ Our reading (docs/learning.md), cost minimised throughout:
   no faster descent and larger spread -> **explore** around the best: best + noise(0.2).
 - noise(sigma, theta): zero-mean Gaussian, standard deviation sigma * |theta| elementwise,
   sigma the branch's scale times ``noise_scale`` (1 = the paper's scales).
+- **abort** (ours, not the paper's; ``abort_margin`` 0 turns it off): part-way through a
+  segment, if the running Q-bar already exceeds the best by more than ``abort_margin`` (as a
+  fraction), the segment ends there: back to the best weights, new phase. A trial of worse
+  weights then costs a fraction of a segment instead of the whole of it.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import numpy as np
 
 from crl2rt.config import ComposerConfig
 
-BRANCHES = ("first", "improved", "reset", "accept", "partial", "slow", "explore")
+BRANCHES = ("first", "improved", "reset", "accept", "partial", "slow", "explore", "abort")
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,21 @@ class PolicyComposer:
     def noise(self, sigma: float, theta: np.ndarray) -> np.ndarray:
         sigma *= self.cfg.noise_scale
         return sigma * np.abs(theta) * self.rng.standard_normal(theta.shape)
+
+    def should_abort(self, costs: np.ndarray) -> bool:
+        """Whether the segment so far (its first costs) is already worse than the best by the margin."""
+        margin = self.cfg.abort_margin
+        if margin <= 0.0 or self.prev is None or len(costs) == 0:
+            return False
+        return float(np.mean(costs)) / (1.0 - self.gamma) > self.best_q * (1.0 + margin)
+
+    def abort_segment(self, costs: np.ndarray) -> Decision:
+        """End the segment early (its first costs): back to the best weights, new phase."""
+        stats = segment_stats(costs, self.gamma)
+        self.j, self.phase = 0, self.phase + 1
+        self.prev, self.theta_start = stats, self.best_theta.copy()
+        self.counts["abort"] += 1
+        return Decision("abort", self.best_theta.copy(), stats)
 
     def end_segment(self, costs: np.ndarray, theta_end: np.ndarray) -> Decision:
         """Decide the weights of the next segment from this one's costs and end weights."""
@@ -130,5 +149,5 @@ class PolicyComposer:
         self.prev = None if state["prev"] is None else SegmentStats(*state["prev"])
         self.theta_start = state["theta_start"]
         self.j, self.phase = int(state["j"]), int(state["phase"])
-        self.counts = dict(state["counts"])
+        self.counts = dict.fromkeys(BRANCHES, 0) | dict(state["counts"])
         self.rng.bit_generator.state = state["rng"]

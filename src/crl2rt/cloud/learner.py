@@ -7,7 +7,9 @@ Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tup
 ``observe(row)`` takes every edge transition; every ``segment_steps`` rows the policy composer
 (Alg. 2) decides the actor weights the next segment starts from, judging the segment by its
 cost relative to the cost of not tracking at all (lambda sum |r_k| over the segment), so that
-the random amplitude schedule does not decide which segment looks better. ``export()`` gives the actor
+the random amplitude schedule does not decide which segment looks better; every
+``abort_check_fraction`` of a segment it may end the segment early (the composer's abort).
+``export()`` gives the actor
 as an edge weight blob with a new version number. Sans-IO: rows in, blobs out; no clock.
 """
 
@@ -43,6 +45,7 @@ class LearnerCounters:
     tuples: int = 0
     updates: int = 0
     segments: int = 0
+    segment_rows: int = 0  # rows into the current segment
     exported: int = 0
     branches: dict = field(default_factory=dict)
 
@@ -70,6 +73,7 @@ class Learner:
         self.composer.begin(self._theta())
         self.segment_costs = np.zeros(cfg.composer.segment_steps)
         self.segment_levels = np.zeros(cfg.composer.segment_steps)
+        self._abort_every = max(1, round(cfg.composer.abort_check_fraction * cfg.composer.segment_steps))
         n_hist = 8 * (cfg.task.history + 1)  # the current commands r_k follow the (o, a) pairs
         self._command_slice = slice(tr.HEADER + n_hist, tr.HEADER + n_hist + 4)
         self._level_scale = cfg.task.cost_scale * cfg.task.angle_scale_rad
@@ -83,17 +87,30 @@ class Learner:
         c = self.counters
         if self.replay.observe(row):
             c.tuples += 1
-        L = self.cfg.composer.segment_steps
-        self.segment_costs[c.rows % L] = row[tr.COST]
+        cc = self.cfg.composer
+        n = c.segment_rows
+        self.segment_costs[n] = row[tr.COST]
         # the cost of not tracking at all, lambda sum |r_k|, from the commands in the state
-        self.segment_levels[c.rows % L] = self._level_scale * np.abs(row[self._command_slice]).sum()
+        self.segment_levels[n] = self._level_scale * np.abs(row[self._command_slice]).sum()
         c.rows += 1
-        if self.cfg.composer.enabled and c.rows % L == 0:
-            relative = self.segment_costs / max(float(self.segment_levels.mean()), 1e-9)
-            decision = self.composer.end_segment(relative, self._theta())
-            self._set_theta(decision.theta)
-            c.segments += 1
-            c.branches[decision.branch] = c.branches.get(decision.branch, 0) + 1
+        c.segment_rows = n = n + 1
+        if not cc.enabled:
+            c.segment_rows = n % cc.segment_steps
+        elif n == cc.segment_steps:
+            self._decide(self.composer.end_segment(self._relative(n), self._theta()))
+        elif n % self._abort_every == 0 and self.composer.should_abort(relative := self._relative(n)):
+            self._decide(self.composer.abort_segment(relative))
+
+    def _relative(self, n: int) -> np.ndarray:
+        """The segment's first n costs relative to the cost of not tracking over them."""
+        return self.segment_costs[:n] / max(float(self.segment_levels[:n].mean()), 1e-9)
+
+    def _decide(self, decision) -> None:
+        self._set_theta(decision.theta)
+        c = self.counters
+        c.segments += 1
+        c.segment_rows = 0
+        c.branches[decision.branch] = c.branches.get(decision.branch, 0) + 1
 
     @property
     def ready(self) -> bool:

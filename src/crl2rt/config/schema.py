@@ -279,6 +279,10 @@ class ComposerConfig:
     noise_slow: float = param(lo=0, hi=10, source="paper")
     noise_explore: float = param(lo=0, hi=10, source="paper")
     noise_scale: float = param(lo=0, hi=10, source="calibrated")  # factor on the three above
+    # cut a segment short, back to the best weights, when its running Q-bar exceeds the best
+    # by more than this fraction (0 = never; not in the paper), checked every check_fraction L
+    abort_margin: float = param(lo=0, hi=100, source="calibrated")
+    abort_check_fraction: float = param(lo=0.01, hi=1, source="assumed")
 
 
 @dataclass(frozen=True)

@@ -143,6 +143,9 @@ composer:                  # Alg. 2
   noise_explore: 0.2       #                                                  [paper]
   noise_scale: 0.25        # factor on the three: the paper's went with an actor_lr 5000x ours,
                            # at ours they outran the gradient (docs/learning.md) [calibrated]
+  abort_margin: 0.25       # a segment whose running Q-bar exceeds the best by this fraction
+                           # ends early, back to the best weights; 0 = the paper's rule [calibrated]
+  abort_check_fraction: 0.25  # checked every this fraction of L, from the first on     [assumed]
 
 runner:                    # in-process stand-ins for the asynchronous cloud
   updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)
