@@ -53,8 +53,10 @@ def test_a_classical_cell_runs_and_its_summary_marks_it_finished(tmp_path):
 @pytest.mark.slow
 def test_crl2rt_and_rl_cells_learn_and_count_updates():
     pytest.importorskip("torch")
-    row, _ = run_cell(Cell("load1-60hz", "pid", "crl2rt", 0, 600))
+    row, _ = run_cell(Cell("load1-60hz", "pid", "crl2rt", 0, 600, (("composer.segment_steps", 200),)))
     assert row["updates"] > 500
+    branches = row["composer_branches"]  # every segment end or abort, counted once
+    assert branches["first"] == 1 and sum(branches.values()) >= 600 // 200
     pytest.importorskip("stable_baselines3")
     row, _ = run_cell(Cell("load1-60hz", "td3", "rl", 0, 600))
     assert row["steps"] == 600 and row["updates"] > 0 and np.isfinite(row["cost_last_quarter"])
