@@ -4,8 +4,9 @@ Usage: python scripts/composer_trace.py [CONDITION] [CONTROLLER] [SEED] [STEPS] 
 (default load1-20hz pid 0 450000, with the paper preset's overrides; KEY=VALUE as ``--set``)
 
 Runs the controller alone and inside CRL2RT on the same seed (the same reference) and prints,
-per composer segment: the cost of each over the segment, their ratio, the branch the composer
-took at the segment's end and the relative Q-bar it judged by against the best so far. This is
+per composer segment (cut short where the composer aborted it): the cost of each over the
+segment, their ratio, the branch the composer took at the segment's end and the relative Q-bar
+it judged by against the best so far. This is
 how docs/learning.md reads why a 20 Hz cell loses: which segments cost more than the controller
 alone, and which branch put those weights there. 450 000 steps take about 4 min here.
 """
@@ -13,8 +14,7 @@ alone, and which branch put those weights there. 450 000 steps take about 4 min 
 from __future__ import annotations
 
 import sys
-
-import numpy as np
+from collections import Counter
 
 from crl2rt.cli.args import overrides as parse_sets
 from crl2rt.cloud.learner import Learner
@@ -28,32 +28,34 @@ def main(condition="load1-20hz", controller="pid", seed=0, steps=450_000, sets=(
     overrides.update(parse_sets(list(sets)))
     cfg = load_config(condition=condition, overrides=overrides).replace(seed=seed)
     learner = Learner(cfg, "cpu")
-    decisions = []
-    end_segment = learner.composer.end_segment
+    comp = learner.composer
+    decisions = []  # (rows seen when decided, branch, Q-bar judged, best Q-bar before)
 
-    def traced(costs, theta_end):
-        best = learner.composer.best_q
-        d = end_segment(costs, theta_end)
-        decisions.append((d.branch, d.stats.q_mean, best))
-        return d
+    def traced(method):
+        def decide(costs, *theta):
+            best = comp.best_q
+            d = method(costs, *theta)
+            decisions.append((learner.counters.rows, d.branch, d.stats.q_mean, best))
+            return d
+        return decide
 
-    learner.composer.end_segment = traced
+    comp.end_segment, comp.abort_segment = traced(comp.end_segment), traced(comp.abort_segment)
     alone = run(cfg, controller, steps, classical_only=True).costs
     crl = run(cfg, controller, steps, learner=learner).costs
-    L = cfg.composer.segment_steps
-    n = steps // L
-    a, c = alone[: n * L].reshape(n, L).mean(1), crl[: n * L].reshape(n, L).mean(1)
-    print(f"{condition} {controller} seed {seed}: {steps} steps, segments of {L}")
-    print(f"{'seg':>4} {'alone':>8} {'crl2rt':>8} {'ratio':>6}  {'branch at end':<9} "
-          f"{'Q-bar':>8} {'best before':>11}")
-    for j in range(n):
-        branch, q, best = decisions[j] if j < len(decisions) else ("", np.nan, np.nan)
-        print(f"{j:4d} {a[j]:8.4f} {c[j]:8.4f} {c[j] / a[j]:6.2f}  {branch:<9} {q:8.4f} {best:11.4f}")
+    print(f"{condition} {controller} seed {seed}: {steps} steps, segments of "
+          f"{cfg.composer.segment_steps}, abort margin {cfg.composer.abort_margin}")
+    print(f"{'from step':>9} {'steps':>6} {'alone':>8} {'crl2rt':>8} {'ratio':>6}  "
+          f"{'branch at end':<9} {'Q-bar':>8} {'best before':>11}")
+    start = 0
+    for end, branch, q, best in decisions:
+        a, c = alone[start:end].mean(), crl[start:end].mean()
+        print(f"{start:9d} {end - start:6d} {a:8.4f} {c:8.4f} {c / a:6.2f}  {branch:<9} {q:8.4f} "
+              f"{best:11.4f}")
+        start = end
     q4 = steps // 4
     print(f"last quarter: alone {alone[-q4:].mean():.5f} crl2rt {crl[-q4:].mean():.5f} "
           f"({(1 - crl[-q4:].mean() / alone[-q4:].mean()) * 100:+.1f} %)")
-    counts = {b: sum(1 for d in decisions if d[0] == b) for b in {d[0] for d in decisions}}
-    print("branches:", counts)
+    print("branches:", dict(sorted(Counter(d[1] for d in decisions).items())))
 
 
 if __name__ == "__main__":
