@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -148,3 +153,40 @@ def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     saved = json.loads((out / "results.json").read_text())
     assert {c["mode"] for c in saved["cells"]} == {"classical", "crl2rt"}
     assert saved["meta"]["overrides"] == {}
+
+
+def _children(pid: int) -> set[int]:
+    kids = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # gone meanwhile
+        if int(fields[1]) == pid:
+            kids.add(int(stat.parent.name))
+    return kids
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_sigterm_stops_the_experiment_and_its_workers(tmp_path):
+    """A plain `kill` of the parent runs Ctrl-C's clean-up: no worker outlives it."""
+    proc = subprocess.Popen([sys.executable, "-m", "crl2rt.cli.main", "experiment", "--preset", "smoke",
+                             "--steps", "400000", "--conditions", "load1-60hz", "--controllers", "pid",
+                             "--rl", "none", "--no-latency", "--workers", "2", "--quiet",
+                             "--out", str(tmp_path / "m")], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers := _children(proc.pid)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(workers) >= 2, "the pool never started"
+        time.sleep(1.0)  # let the workers get into their cells
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 130
+        assert "interrupted" in proc.stderr.read()
+        deadline = time.monotonic() + 10
+        while (alive := {p for p in workers if Path(f"/proc/{p}").exists()}) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not alive, f"workers {alive} outlived the parent"
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -1,10 +1,16 @@
-"""``crl2rt``: the umbrella command (baselines, bench, run, demo). Parses, loads config, runs, prints."""
+"""``crl2rt``: the umbrella command (baselines, bench, run, demo). Parses, loads config, runs, prints.
+
+SIGTERM is handled as Ctrl-C: the same clean-up runs (process pools terminated, children
+stopped, partial results kept), so a ``kill`` of the parent leaves no worker behind.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from crl2rt.cli import bench, experiment, run
@@ -258,8 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM takes Ctrl-C's clean-up path
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if in_main else None
     try:
         return args.func(args)
     except Crl2rtError as exc:
@@ -268,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("crl2rt: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
