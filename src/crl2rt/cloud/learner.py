@@ -7,10 +7,10 @@ Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tup
 ``observe(row)`` takes every edge transition; every ``segment_steps`` rows the policy composer
 (Alg. 2) decides the actor weights the next segment starts from, judging the segment by its
 cost relative to the cost of not tracking at all (lambda sum |r_k| over the segment), so that
-the random amplitude schedule does not decide which segment looks better; every
-``abort_check_fraction`` of a segment it may end the segment early (the composer's abort).
-``export()`` gives the actor
-as an edge weight blob with a new version number. Sans-IO: rows in, blobs out; no clock.
+the random amplitude schedule does not decide which segment looks better. Every
+``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
+``export()`` gives the actor as an edge weight blob with a new version number. Sans-IO: rows
+in, blobs out; no clock.
 """
 
 from __future__ import annotations
