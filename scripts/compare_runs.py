@@ -1,10 +1,12 @@
 """Two ``crl2rt experiment`` output folders side by side: the Table 11 analog of the first with
 the second's improvement in a "before" column, and the count of targets met in each.
 
-Usage: python scripts/compare_runs.py NEW_DIR OLD_DIR [--seeds 0,1]
+Usage: python scripts/compare_runs.py NEW_DIR OLD_DIR [--seeds 0,1] [--per-seed]
 
 Both folders hold results.json (``crl2rt experiment --out DIR``). Costs are seed means over
-the seeds present in each (or only those given). Prints Markdown.
+the seeds present in each (or only those given); ``--per-seed`` adds each seed's improvement
+in NEW_DIR as a column, and the count of cells better than the controller alone in every
+seed. Prints Markdown.
 """
 
 from __future__ import annotations
@@ -27,21 +29,35 @@ def main() -> None:
     ap.add_argument("new", type=Path)
     ap.add_argument("old", type=Path)
     ap.add_argument("--seeds", default=None, help="comma-separated seeds to keep (default: all)")
+    ap.add_argument("--per-seed", action="store_true", help="a column per seed of NEW_DIR")
     args = ap.parse_args()
     seeds = {int(s) for s in args.seeds.split(",")} if args.seeds else None
     new, old = _records(args.new, seeds), _records(args.old, seeds)
     before = {(r["controller"], r["condition"]): r for r in old}
-    print("| controller | condition | classical | CRL2RT | improvement | before | paper improvement "
-          "| seeds | CRL2RT damage | target |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    per_seed = {}  # seed -> {(controller, condition): improvement}
+    if args.per_seed:
+        present = {r["seed"] for r in json.loads((args.new / "results.json").read_text())["cells"]}
+        for s in sorted(present if seeds is None else present & seeds):
+            per_seed[s] = {(r["controller"], r["condition"]): r["improvement"]
+                           for r in _records(args.new, {s})}
+    seed_heads = "".join(f" seed {s} |" for s in per_seed)
+    print(f"| controller | condition | classical | CRL2RT | improvement |{seed_heads} before "
+          "| paper improvement | seeds | CRL2RT damage | target |")
+    print("|---|---|---|---|---|" + "---|" * len(per_seed) + "---|---|---|---|---|")
     for r in new:
-        b = before.get((r["controller"], r["condition"]))
+        key = (r["controller"], r["condition"])
+        b = before.get(key)
         need = 0.0 if r["condition"].endswith("20hz") else r["paper_improvement"]
+        seed_cols = "".join(f" {100 * imp[key]:+.1f} % |" for imp in per_seed.values())
         print(f"| {r['controller'].upper()} | {r['condition']} | {r['classical']:.4f} | {r['crl2rt']:.4f} "
-              f"| {100 * r['improvement']:+.1f} % | "
+              f"| {100 * r['improvement']:+.1f} % |{seed_cols} "
               + (f"{100 * b['improvement']:+.1f} %" if b else "") +
               f" | {100 * r['paper_improvement']:+.1f} % | {r['seeds']} | {r['damage']} | "
               f"{'met' if r['target_met'] else 'not met'} (≥ {100 * need:+.1f} %) |")
+    if per_seed:
+        every = sum(all(imp[(r["controller"], r["condition"])] > 0 for imp in per_seed.values())
+                    for r in new)
+        print(f"\nBetter than the controller alone in every seed: {every} of {len(new)}.")
     better = sum(r["improvement"] > 0 for r in new)
     print(f"\n{sum(r['target_met'] for r in new)} of {len(new)} targets met (before: "
           f"{sum(r['target_met'] for r in old)} of {len(old)}); CRL2RT better than the controller "
