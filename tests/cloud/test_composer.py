@@ -134,7 +134,7 @@ def test_state_round_trip_continues_identically(composer, cfg):
 def test_abort_only_once_worse_than_the_best_by_the_margin(composer, cfg):
     assert not composer.should_abort(_costs(9.0))  # no best yet
     _prime(composer)  # best Q-bar: 1.0 / (1 - gamma)
-    margin = composer.cfg.abort_margin
+    margin = composer.abort_margin(L // 4)
     assert margin > 0
     assert not composer.should_abort(_costs(1.0 + 0.9 * margin)[:L // 4])
     assert composer.should_abort(_costs(1.0 + 1.1 * margin)[:L // 4])
@@ -142,6 +142,21 @@ def test_abort_only_once_worse_than_the_best_by_the_margin(composer, cfg):
     off.begin(np.ones(6))
     _prime(off)
     assert not off.should_abort(_costs(100.0))
+
+
+def test_abort_margin_shrinks_with_the_steps_it_judges(cfg):
+    flat = PolicyComposer(cfg.replace(**{"composer.abort_margin_steps": 0}).composer, GAMMA, seed=0)
+    assert flat.abort_margin(10) == flat.abort_margin(1000) == cfg.composer.abort_margin
+    scaled = PolicyComposer(cfg.replace(**{"composer.abort_margin_steps": 40}).composer, GAMMA, seed=0)
+    m = cfg.composer.abort_margin
+    assert scaled.abort_margin(40) == pytest.approx(m)
+    assert scaled.abort_margin(10) == pytest.approx(2 * m)  # a 4x shorter mean: 2x the noise
+    assert scaled.abort_margin(160) == pytest.approx(m / 2)
+    # a segment 1.5 margins worse is cut after 40 steps but not after 10
+    scaled.begin(np.ones(6))
+    _prime(scaled)
+    worse = _costs(1.0 + 1.5 * m)
+    assert scaled.should_abort(worse[:40]) and not scaled.should_abort(worse[:10])
 
 
 def test_abort_returns_the_best_weights_and_starts_a_phase(composer):

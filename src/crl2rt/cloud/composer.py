@@ -25,11 +25,14 @@ Our reading (docs/learning.md), cost minimised throughout:
 - **abort** (ours, not the paper's; ``abort_margin`` 0 turns it off): part-way through a
   segment, if the running Q-bar already exceeds the best by more than ``abort_margin`` (as a
   fraction), the segment ends there: back to the best weights, new phase. A trial of worse
-  weights then costs a fraction of a segment instead of the whole of it.
+  weights then costs a fraction of a segment instead of the whole of it. With
+  ``abort_margin_steps`` the margin is that of a mean over so many steps and, for a mean over
+  n, scales as sqrt(abort_margin_steps / n): the same number of noise deviations at every check.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,11 +88,16 @@ class PolicyComposer:
         sigma *= self.cfg.noise_scale
         return sigma * np.abs(theta) * self.rng.standard_normal(theta.shape)
 
+    def abort_margin(self, n: int) -> float:
+        """The abort margin for the mean of a segment's first n costs."""
+        margin, steps = self.cfg.abort_margin, self.cfg.abort_margin_steps
+        return margin * math.sqrt(steps / n) if steps else margin
+
     def should_abort(self, costs: np.ndarray) -> bool:
         """Whether the segment so far (its first costs) is already worse than the best by the margin."""
-        margin = self.cfg.abort_margin
-        if margin <= 0.0 or self.prev is None or len(costs) == 0:
+        if self.cfg.abort_margin <= 0.0 or self.prev is None or len(costs) == 0:
             return False
+        margin = self.abort_margin(len(costs))
         return float(np.mean(costs)) / (1.0 - self.gamma) > self.best_q * (1.0 + margin)
 
     def abort_segment(self, costs: np.ndarray) -> Decision:
