@@ -46,8 +46,23 @@ def test_a_classical_cell_runs_and_its_summary_marks_it_finished(tmp_path):
     summary = tmp_path / cell.name / "summary.json"
     saved = json.loads(summary.read_text())
     assert saved["config_hash"] == cell.config().hash()
-    summary.write_text(json.dumps({**saved, "config_hash": "0" * 16}))
+    summary.write_text(json.dumps({**saved, "resume_hash": "0" * 16}))
     assert finished(cell, tmp_path) is None  # run under other defaults: run it again
+
+
+def test_a_composer_change_reruns_crl2rt_cells_and_keeps_the_controller_alone(tmp_path):
+    steps = 2 * CURVE_BIN
+    before, after = (("composer.abort_margin", 0.25),), (("composer.abort_margin", 0.5),)
+    alone = Cell("load1-60hz", "pid", "classical", 0, steps, before)
+    row, curve = run_cell(alone)
+    save_cell(alone, row, curve, tmp_path)
+    reused = finished(Cell("load1-60hz", "pid", "classical", 0, steps, after), tmp_path)
+    assert reused is not None and reused["cost_last_quarter"] == row["cost_last_quarter"]
+    assert finished(Cell("load1-60hz", "pid", "classical", 0, steps, (("edge.ticp", 0.1),)), tmp_path) is None
+    inside = Cell("load1-60hz", "pid", "crl2rt", 0, steps, before)
+    save_cell(inside, row, curve, tmp_path)  # the resume check reads only the summary's keys
+    assert finished(inside, tmp_path) is not None
+    assert finished(Cell("load1-60hz", "pid", "crl2rt", 0, steps, after), tmp_path) is None
 
 
 @pytest.mark.slow

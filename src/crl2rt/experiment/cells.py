@@ -6,11 +6,14 @@ agent (td3, sac from stable-baselines3) run ``rl`` on the Gymnasium environment.
 one single life of ``steps`` control steps (a damage event is counted and the life restarts).
 ``run_cell`` returns the cell's row (of results.csv) and its curve (mean cost per ``CURVE_BIN``
 steps); ``save_cell`` writes them to the cell's directory (``curve.npy``, ``summary.json``); a
-directory with a summary of the same spec and config hash is a finished cell.
+directory with a summary of the same spec and config hash is a finished cell. The hash leaves
+out the config sections the cell's mode never reads (``UNREAD``): a composer sweep re-runs the
+CRL2RT cells and reuses the controllers alone.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -23,6 +26,9 @@ from crl2rt.paper import CONDITIONS, CONTROLLERS
 
 RL_AGENTS = ("td3", "sac")
 CURVE_BIN = 500  # steps per point of the cost-over-training curve
+# config sections a mode's run never reads (no learner alone; SB3 has its own): changing them
+# leaves that mode's finished cells valid
+UNREAD = {"classical": ("learner", "composer", "runner"), "rl": ("learner", "composer"), "crl2rt": ()}
 
 
 @dataclass(frozen=True)
@@ -43,6 +49,16 @@ class Cell:
         from crl2rt.config import load_config
 
         return load_config(condition=self.condition, overrides=dict(self.overrides)).replace(seed=self.seed)
+
+    def read_overrides(self) -> list[list[Any]]:
+        """The overrides of sections this cell's mode reads, as saved in its summary."""
+        return [list(o) for o in self.overrides if o[0].split(".")[0] not in UNREAD[self.mode]]
+
+    def resume_hash(self) -> str:
+        """Hash of the effective config without the sections this cell's mode never reads."""
+        data = {k: v for k, v in self.config().to_dict().items() if k not in UNREAD[self.mode]}
+        blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -123,7 +139,8 @@ def save_cell(cell: Cell, row: dict[str, Any], curve: np.ndarray, cells_dir: str
     out.mkdir(parents=True, exist_ok=True)
     np.save(out / "curve.npy", curve)
     tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps({**row, "cell_spec": asdict(cell)}, indent=2) + "\n")
+    saved = {**row, "cell_spec": asdict(cell), "resume_hash": cell.resume_hash()}
+    tmp.write_text(json.dumps(saved, indent=2) + "\n")
     tmp.replace(out / "summary.json")
 
 
@@ -132,7 +149,8 @@ def load_curve(cell_name: str, cells_dir: str | Path) -> np.ndarray:
 
 
 def finished(cell: Cell, out_dir: str | Path) -> dict[str, Any] | None:
-    """The row of a finished cell with the same spec and effective config, or None."""
+    """The row of a finished cell with the same spec and effective config (the sections its mode
+    reads), or None."""
     path = Path(out_dir) / cell.name / "summary.json"
     if not path.exists():
         return None
@@ -140,9 +158,11 @@ def finished(cell: Cell, out_dir: str | Path) -> dict[str, Any] | None:
         saved = json.loads(path.read_text())
     except json.JSONDecodeError:
         return None
-    spec = saved.pop("cell_spec", None)
-    if spec is None or spec["steps"] != cell.steps or [list(o) for o in cell.overrides] != spec["overrides"]:
+    spec, resume = saved.pop("cell_spec", None), saved.pop("resume_hash", None)
+    if spec is None or spec["steps"] != cell.steps:
         return None  # another preset's cell under the same name: run it again
-    if saved.get("config_hash") != cell.config().hash():
+    if [o for o in spec["overrides"] if o[0].split(".")[0] not in UNREAD[cell.mode]] != cell.read_overrides():
+        return None
+    if resume != cell.resume_hash():
         return None  # the defaults changed since: the saved result is not this cell's
     return saved
