@@ -125,11 +125,12 @@ def test_a_segment_much_worse_than_the_best_ends_at_the_first_check(cfg):
     learner = Learner(c, "cpu")
     _feed_costs(learner, [0.1] * 400)  # the first segment sets the best
     assert learner.counters.segments == 1 and learner.counters.segment_rows == 0
-    _feed_costs(learner, [0.1 * (1 + 2 * c.composer.abort_margin)] * 100, start=400)
+    margin = learner.composer.abort_margin  # of a mean over n steps: widest at the first check
+    _feed_costs(learner, [0.1 * (1 + 2 * margin(100))] * 100, start=400)
     assert learner.counters.branches.get("abort") == 1 and learner.counters.segment_rows == 0
     assert np.array_equal(learner._theta(), learner.composer.best_theta)
     # a segment within the margin runs its full length
-    _feed_costs(learner, [0.1 * (1 + 0.5 * c.composer.abort_margin)] * 399, start=500)
+    _feed_costs(learner, [0.1 * (1 + 0.5 * margin(400))] * 399, start=500)
     assert learner.counters.segments == 2 and learner.counters.segment_rows == 399
     _feed_costs(learner, [0.1], start=899)
     assert learner.counters.segments == 3 and learner.counters.segment_rows == 0

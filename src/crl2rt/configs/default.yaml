@@ -145,8 +145,8 @@ composer:                  # Alg. 2
                            # at ours they outran the gradient (docs/learning.md) [calibrated]
   abort_margin: 0.25       # a segment whose running Q-bar exceeds the best by this fraction
                            # ends early, back to the best weights; 0 = the paper's rule [calibrated]
-  abort_check_fraction: 0.25  # checked every this fraction of L, from the first on     [assumed]
-  abort_margin_steps: 0    # the margin is for a mean over this many steps; over n steps it is
+  abort_check_fraction: 0.125 # checked every this fraction of L, from the first on     [assumed]
+  abort_margin_steps: 2000 # the margin is for a mean over this many steps; over n steps it is
                            # margin * sqrt(this / n), as the noise of a mean; 0 = flat [calibrated]
 
 runner:                    # in-process stand-ins for the asynchronous cloud
