@@ -145,9 +145,10 @@ def test_abort_only_once_worse_than_the_best_by_the_margin(composer, cfg):
 
 
 def test_abort_margin_shrinks_with_the_steps_it_judges(cfg):
-    flat = PolicyComposer(cfg.replace(**{"composer.abort_margin_steps": 0}).composer, GAMMA, seed=0)
+    flat = PolicyComposer(cfg.replace(**{"composer.abort_margin_fraction": 0}).composer, GAMMA, seed=0)
     assert flat.abort_margin(10) == flat.abort_margin(1000) == cfg.composer.abort_margin
-    scaled = PolicyComposer(cfg.replace(**{"composer.abort_margin_steps": 40}).composer, GAMMA, seed=0)
+    quarter = {"composer.segment_steps": 160, "composer.abort_margin_fraction": 0.25}
+    scaled = PolicyComposer(cfg.replace(**quarter).composer, GAMMA, seed=0)  # the margin holds at 40 steps
     m = cfg.composer.abort_margin
     assert scaled.abort_margin(40) == pytest.approx(m)
     assert scaled.abort_margin(10) == pytest.approx(2 * m)  # a 4x shorter mean: 2x the noise

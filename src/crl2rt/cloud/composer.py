@@ -26,8 +26,8 @@ Our reading (docs/learning.md), cost minimised throughout:
   segment, if the running Q-bar already exceeds the best by more than ``abort_margin`` (as a
   fraction), the segment ends there: back to the best weights, new phase. A trial of worse
   weights then costs a fraction of a segment instead of the whole of it. With
-  ``abort_margin_steps`` the margin is that of a mean over so many steps and, for a mean over
-  n, scales as sqrt(abort_margin_steps / n): the same number of noise deviations at every check.
+  ``abort_margin_fraction`` f the margin is that of a mean over f L steps and, for a mean over
+  n, scales as sqrt(f L / n): the same number of noise deviations at every check.
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ class PolicyComposer:
 
     def abort_margin(self, n: int) -> float:
         """The abort margin for the mean of a segment's first n costs."""
-        margin, steps = self.cfg.abort_margin, self.cfg.abort_margin_steps
+        margin, steps = self.cfg.abort_margin, self.cfg.abort_margin_fraction * self.cfg.segment_steps
         return margin * math.sqrt(steps / n) if steps else margin
 
     def should_abort(self, costs: np.ndarray) -> bool:

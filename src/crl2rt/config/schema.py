@@ -283,9 +283,9 @@ class ComposerConfig:
     # by more than this fraction (0 = never; not in the paper), checked every check_fraction L
     abort_margin: float = param(lo=0, hi=100, source="calibrated")
     abort_check_fraction: float = param(lo=0.01, hi=1, source="assumed")
-    # the margin holds for a mean over this many steps; over n steps it is
-    # margin * sqrt(margin_steps / n), the way a mean's noise shrinks (0 = the same at every n)
-    abort_margin_steps: int = param(lo=0, hi=10_000_000, source="calibrated")
+    # the margin holds for a mean over this fraction of L; over n steps it is
+    # margin * sqrt(fraction * L / n), the way a mean's noise shrinks (0 = the same at every n)
+    abort_margin_fraction: float = param(lo=0, hi=1, source="calibrated")
 
 
 @dataclass(frozen=True)

@@ -146,8 +146,8 @@ composer:                  # Alg. 2
   abort_margin: 0.25       # a segment whose running Q-bar exceeds the best by this fraction
                            # ends early, back to the best weights; 0 = the paper's rule [calibrated]
   abort_check_fraction: 0.125 # checked every this fraction of L, from the first on     [assumed]
-  abort_margin_steps: 2000 # the margin is for a mean over this many steps; over n steps it is
-                           # margin * sqrt(this / n), as the noise of a mean; 0 = flat [calibrated]
+  abort_margin_fraction: 0.25  # the margin is for a mean over this fraction of L; over n steps
+                           # margin * sqrt(this * L / n), as the noise of a mean; 0 = flat [calibrated]
 
 runner:                    # in-process stand-ins for the asynchronous cloud
   updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)
