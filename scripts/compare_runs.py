@@ -59,6 +59,11 @@ def main() -> None:
                     for r in new)
         print(f"\nBetter than the controller alone in every seed: {every} of {len(new)}.")
     better = sum(r["improvement"] > 0 for r in new)
+    change = [100 * (r["improvement"] - before[(r["controller"], r["condition"])]["improvement"])
+              for r in new if (r["controller"], r["condition"]) in before]
+    if change:
+        print(f"\nImprovement against before: {sum(change) / len(change):+.1f} points on average, "
+              f"up in {sum(c > 0 for c in change)} of {len(change)} cells.")
     print(f"\n{sum(r['target_met'] for r in new)} of {len(new)} targets met (before: "
           f"{sum(r['target_met'] for r in old)} of {len(old)}); CRL2RT better than the controller "
           f"alone in {better} (before: {sum(r['improvement'] > 0 for r in old)}).")

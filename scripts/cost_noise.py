@@ -63,7 +63,7 @@ def main() -> None:
     for (controller, w), got in sorted(spread.items()):
         cv, peak = np.array(got).T
         print(f"{controller}, {w}-step windows, {len(got)} cells: CV {cv.min():.3f}-{cv.max():.3f}, "
-                  f"max/mean {peak.min():.2f}-{peak.max():.2f}")
+              f"max/mean {peak.min():.2f}-{peak.max():.2f}")
 
 
 if __name__ == "__main__":

@@ -317,9 +317,11 @@ class Config:
         """Plain nested dict (tuples become lists), as YAML or JSON would hold it."""
         return json.loads(json.dumps(dataclasses.asdict(self)))
 
-    def hash(self) -> str:
-        """Stable 16-hex-digit hash of the effective config (used in the handshake)."""
-        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+    def hash(self, without: tuple[str, ...] = ()) -> str:
+        """Stable 16-hex-digit hash of the effective config (used in the handshake), optionally
+        of all but the sections named in ``without``."""
+        data = {k: v for k, v in self.to_dict().items() if k not in without}
+        blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def replace(self, **overrides: Any) -> Config:

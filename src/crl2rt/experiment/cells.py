@@ -13,7 +13,6 @@ CRL2RT cells and reuses the controllers alone.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -50,15 +49,14 @@ class Cell:
 
         return load_config(condition=self.condition, overrides=dict(self.overrides)).replace(seed=self.seed)
 
-    def read_overrides(self) -> list[list[Any]]:
-        """The overrides of sections this cell's mode reads, as saved in its summary."""
-        return [list(o) for o in self.overrides if o[0].split(".")[0] not in UNREAD[self.mode]]
+    def read_overrides(self, overrides=None) -> list[list[Any]]:
+        """The overrides (this cell's, or those saved in a summary) of sections its mode reads."""
+        given = self.overrides if overrides is None else overrides
+        return [list(o) for o in given if o[0].split(".")[0] not in UNREAD[self.mode]]
 
     def resume_hash(self) -> str:
         """Hash of the effective config without the sections this cell's mode never reads."""
-        data = {k: v for k, v in self.config().to_dict().items() if k not in UNREAD[self.mode]}
-        blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        return self.config().hash(without=UNREAD[self.mode])
 
 
 @dataclass(frozen=True)
@@ -161,8 +159,8 @@ def finished(cell: Cell, out_dir: str | Path) -> dict[str, Any] | None:
     spec, resume = saved.pop("cell_spec", None), saved.pop("resume_hash", None)
     if spec is None or spec["steps"] != cell.steps:
         return None  # another preset's cell under the same name: run it again
-    if [o for o in spec["overrides"] if o[0].split(".")[0] not in UNREAD[cell.mode]] != cell.read_overrides():
-        return None
+    if cell.read_overrides(spec["overrides"]) != cell.read_overrides():
+        return None  # run with other settings that this mode reads
     if resume != cell.resume_hash():
         return None  # the defaults changed since: the saved result is not this cell's
     return saved
