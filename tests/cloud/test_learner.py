@@ -127,7 +127,7 @@ def test_a_segment_much_worse_than_the_best_ends_at_the_first_check(cfg):
     assert learner.counters.segments == 1 and learner.counters.segment_rows == 0
     margin = learner.composer.abort_margin  # of a mean over n steps: widest at the first check
     _feed_costs(learner, [0.1 * (1 + 2 * margin(100))] * 100, start=400)
-    assert learner.counters.branches.get("abort") == 1 and learner.counters.segment_rows == 0
+    assert learner.branches().get("abort") == 1 and learner.counters.segment_rows == 0
     assert np.array_equal(learner._theta(), learner.composer.best_theta)
     # a segment within the margin runs its full length
     _feed_costs(learner, [0.1 * (1 + 0.5 * margin(400))] * 399, start=500)
@@ -140,4 +140,4 @@ def test_without_a_margin_segments_run_their_full_length(cfg):
     c = cfg.replace(**{"composer.segment_steps": 400, "composer.abort_margin": 0.0})
     learner = Learner(c, "cpu")
     _feed_costs(learner, [0.1] * 400 + [1.0] * 399)
-    assert learner.counters.segments == 1 and "abort" not in learner.counters.branches
+    assert learner.counters.segments == 1 and "abort" not in learner.branches()

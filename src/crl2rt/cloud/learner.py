@@ -15,7 +15,7 @@ in, blobs out; no clock.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -47,7 +47,6 @@ class LearnerCounters:
     segments: int = 0
     segment_rows: int = 0  # rows into the current segment
     exported: int = 0
-    branches: dict = field(default_factory=dict)
 
 
 class Learner:
@@ -110,7 +109,10 @@ class Learner:
         c = self.counters
         c.segments += 1
         c.segment_rows = 0
-        c.branches[decision.branch] = c.branches.get(decision.branch, 0) + 1
+
+    def branches(self) -> dict[str, int]:
+        """How often the composer took each branch (those taken at least once)."""
+        return {name: n for name, n in self.composer.counts.items() if n}
 
     @property
     def ready(self) -> bool:

@@ -111,7 +111,7 @@ def run(cfg: Config, controller: str, steps: int, *, classical_only: bool = Fals
     if learner is not None:
         c = learner.counters
         learner_info = {"updates": c.updates, "tuples": c.tuples, "segments": c.segments,
-                        "exported": c.exported, "branches": dict(c.branches),
+                        "exported": c.exported, "branches": learner.branches(),
                         "device": str(learner.device)}
     return RunLog(cfg.condition.name, controller, classical_only, costs, sources, versions,
                   node.counters.damage, learner.counters.updates if learner else 0,
