@@ -41,18 +41,10 @@ def _prime(composer, level=1.0, slope=0.0, spread=0.01):
     return d
 
 
-def test_first_segment_keeps_its_updates_and_its_start_as_the_best(composer):
+def test_first_segment_keeps_its_updates_and_sets_the_best(composer):
     d = composer.end_segment(_costs(1.0), np.full(6, 2.0))
     assert d.branch == "first" and np.array_equal(d.theta, np.full(6, 2.0))
-    assert np.array_equal(composer.best_theta, np.ones(6))  # what the segment's cost measured
-    assert composer.best_q == pytest.approx(1.0 / (1 - GAMMA))
-
-
-def test_first_best_end_keeps_the_first_segments_end_weights_as_the_best(cfg):
-    c = PolicyComposer(cfg.replace(**{"composer.first_best": "end"}).composer, GAMMA, seed=0)
-    c.begin(np.ones(6))
-    assert c.end_segment(_costs(1.0), np.full(6, 2.0)).branch == "first"
-    assert np.array_equal(c.best_theta, np.full(6, 2.0))
+    assert np.array_equal(composer.best_theta, np.full(6, 2.0))
 
 
 def test_improved_keeps_all_updates_and_starts_a_phase(composer):

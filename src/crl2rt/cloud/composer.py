@@ -11,9 +11,6 @@ Our reading (docs/learning.md), cost minimised throughout:
 - Q_k = c_k / (1 - gamma) per step (Eq. 33's Q-bar ~ r-bar / (1 - gamma) applied per step);
   Q-bar_j is their mean; a_j the slope of a least-squares line through Q_k over the segment
   (more negative = faster descent) and c_j the residual spread (Eq. 75).
-- **first**: the first segment keeps its updates; its Q-bar becomes the best, kept for the
-  weights it started from (``first_best: start``: near zero correction, the controller alone,
-  which is what its cost mostly measured) or for its end weights (``end``).
 - **improved**: Q-bar_j lower than the best so far (Q-bar_{g,0}): keep all updates; these
   weights become the best and a new phase starts (lines 1-3).
 - **reset**: N segments without improvement: back to the best weights, new phase (5-7).
@@ -120,8 +117,7 @@ class PolicyComposer:
         start, end = self.theta_start, theta_end
         if self.prev is None:
             branch, nxt = "first", end.copy()
-            self.best_theta = (start if cfg.first_best == "start" else end).copy()
-            self.best_q = stats.q_mean
+            self.best_theta, self.best_q = end.copy(), stats.q_mean
         elif stats.q_mean < self.best_q:
             branch, nxt = "improved", end.copy()
             self.best_theta, self.best_q = end.copy(), stats.q_mean

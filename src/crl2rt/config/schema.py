@@ -286,9 +286,6 @@ class ComposerConfig:
     # the margin holds for a mean over this fraction of L; over n steps it is
     # margin * sqrt(fraction * L / n), the way a mean's noise shrinks (0 = the same at every n)
     abort_margin_fraction: float = param(lo=0, hi=1, source="calibrated")
-    # the weights the first segment's Q-bar is kept for as the best: those it started from
-    # (what its cost mostly measured: near zero correction) or those it ended with (all updates)
-    first_best: str = param(choices=("start", "end"), source="assumed")
 
 
 @dataclass(frozen=True)

@@ -148,8 +148,6 @@ composer:                  # Alg. 2
   abort_check_fraction: 0.125 # checked every this fraction of L, from the first on     [assumed]
   abort_margin_fraction: 0.25  # the margin is for a mean over this fraction of L; over n steps
                            # margin * sqrt(this * L / n), as the noise of a mean; 0 = flat [calibrated]
-  first_best: start        # the best after the first segment: the weights it started from (near
-                           # zero correction: the controller alone) | end: with its updates [assumed]
 
 runner:                    # in-process stand-ins for the asynchronous cloud
   updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)
