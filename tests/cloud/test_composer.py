@@ -178,3 +178,17 @@ def test_old_state_without_abort_counts_loads(composer, cfg):
     twin = PolicyComposer(cfg.composer, GAMMA, seed=1)
     twin.load_state_dict(state)
     assert twin.abort_segment(_costs(3.0)).branch == "abort"
+
+
+def test_best_weights_mean_keeps_the_weights_the_segment_ran(cfg):
+    c = PolicyComposer(cfg.replace(**{"composer.best_weights": "mean"}).composer, GAMMA, seed=0)
+    c.begin(np.ones(6))
+    d = c.end_segment(_costs(1.0), np.full(6, 2.0), np.full(6, 1.5))
+    assert d.branch == "first" and np.array_equal(d.theta, np.full(6, 2.0))  # learning goes on
+    assert np.array_equal(c.best_theta, np.full(6, 1.5))
+    c.end_segment(_costs(1.5, seed=1), np.full(6, 3.0), np.full(6, 2.5))
+    d = c.end_segment(_costs(0.5), np.full(6, 7.0), np.full(6, 6.0))
+    assert d.branch == "improved" and np.array_equal(d.theta, np.full(6, 7.0))
+    assert np.array_equal(c.best_theta, np.full(6, 6.0))
+    # the default keeps the end weights whatever the segment ran
+    assert cfg.composer.best_weights == "end"

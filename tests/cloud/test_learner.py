@@ -141,3 +141,23 @@ def test_without_a_margin_segments_run_their_full_length(cfg):
     learner = Learner(c, "cpu")
     _feed_costs(learner, [0.1] * 400 + [1.0] * 399)
     assert learner.counters.segments == 1 and "abort" not in learner.branches()
+
+
+def test_best_weights_mean_keeps_the_mean_of_the_weights_the_edge_ran(cfg):
+    c = cfg.replace(**{"composer.segment_steps": 400, "composer.best_weights": "mean"})
+    learner = Learner(c, "cpu")
+    a, b = np.full_like(learner._theta(), 0.01), np.full_like(learner._theta(), 0.05)
+    learner._set_theta(a)
+    learner.export()  # the edge runs a for the first 100 rows ...
+    _feed_costs(learner, [0.1] * 100)
+    learner._set_theta(b)
+    learner.export()  # ... and b for the other 300
+    _feed_costs(learner, [0.1] * 300, start=100)
+    assert learner.counters.segments == 1  # the first segment: its Q-bar and these weights
+    np.testing.assert_allclose(learner.composer.best_theta, (100 * a + 300 * b) / 400, rtol=1e-6)
+    assert np.array_equal(learner._theta(), b.astype(np.float32))  # learning goes on from the end
+    end = Learner(cfg.replace(**{"composer.segment_steps": 400}), "cpu")  # the default: the end
+    end._set_theta(a)
+    end.export()
+    _feed_costs(end, [0.1] * 400)
+    np.testing.assert_allclose(end.composer.best_theta, a, rtol=1e-6)

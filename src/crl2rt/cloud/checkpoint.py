@@ -3,9 +3,9 @@
 One file written by ``torch.save`` holding only tensors, numbers, strings, lists and dicts:
 actor and critic weights, both Lion states, the replay ring and its generator, the composer
 (best weights, previous segment, phase counters, its NumPy generator state), the segment's
-costs, counters, the weight version, torch's RNG state and the config hash. ``load`` reads it
-with ``torch.load(weights_only=True)`` (no code can run from the file) and refuses a
-checkpoint made under another config.
+costs, the weights the edge runs and their sum over the segment, counters, the weight version,
+torch's RNG state and the config hash. ``load`` reads it with ``torch.load(weights_only=True)``
+(no code can run from the file) and refuses a checkpoint made under another config.
 """
 
 from __future__ import annotations
@@ -42,6 +42,8 @@ def save(learner: Learner, path: str | Path) -> Path:
         "replay": learner.replay.state_dict(), "composer": comp,
         "segment_costs": _tensor(learner.segment_costs),
         "segment_levels": _tensor(learner.segment_levels),
+        "live_theta": _tensor(learner.live_theta), "ran_sum": _tensor(learner.ran_sum),
+        "live_rows": learner.live_rows,
         "counters": dataclasses.asdict(learner.counters), "version": learner.version,
         "torch_rng": torch.get_rng_state(),
     }
@@ -74,6 +76,9 @@ def load(learner: Learner, path: str | Path) -> Learner:
     learner.composer.load_state_dict(comp)
     learner.segment_costs[:] = state["segment_costs"].cpu().numpy()
     learner.segment_levels[:] = state["segment_levels"].cpu().numpy()
+    learner.live_theta = state["live_theta"].cpu().numpy()
+    learner.ran_sum = state["ran_sum"].cpu().numpy()
+    learner.live_rows = int(state["live_rows"])
     learner.counters = type(learner.counters)(**state["counters"])
     learner.version = int(state["version"])
     torch.set_rng_state(state["torch_rng"].cpu())

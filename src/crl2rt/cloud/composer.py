@@ -12,7 +12,9 @@ Our reading (docs/learning.md), cost minimised throughout:
   Q-bar_j is their mean; a_j the slope of a least-squares line through Q_k over the segment
   (more negative = faster descent) and c_j the residual spread (Eq. 75).
 - **improved**: Q-bar_j lower than the best so far (Q-bar_{g,0}): keep all updates; these
-  weights become the best and a new phase starts (lines 1-3).
+  weights become the best and a new phase starts (lines 1-3). With ``best_weights: mean``
+  (ours) the best becomes the row-weighted mean of the weights the segment ran instead, since
+  the weights move during a segment and its Q-bar measured all of them (so does "first").
 - **reset**: N segments without improvement: back to the best weights, new phase (5-7).
 - otherwise, compared with the previous segment (lines 10-21; the branch labels decide,
   since the paper's inequalities are written for a maximised quantity):
@@ -108,19 +110,24 @@ class PolicyComposer:
         self.counts["abort"] += 1
         return Decision("abort", self.best_theta.copy(), stats)
 
-    def end_segment(self, costs: np.ndarray, theta_end: np.ndarray) -> Decision:
-        """Decide the weights of the next segment from this one's costs and end weights."""
+    def end_segment(self, costs: np.ndarray, theta_end: np.ndarray,
+                    theta_ran: np.ndarray | None = None) -> Decision:
+        """Decide the weights of the next segment from this one's costs and end weights.
+
+        ``theta_ran``: the mean of the weights the segment's costs were made with; with
+        ``best_weights: mean`` an improving segment leaves these as the best, not its end."""
         if self.theta_start is None:
             raise RuntimeError("PolicyComposer.begin() must be called before end_segment()")
         cfg = self.cfg
         stats = segment_stats(costs, self.gamma)
         start, end = self.theta_start, theta_end
+        measured = theta_ran if cfg.best_weights == "mean" and theta_ran is not None else end
         if self.prev is None:
             branch, nxt = "first", end.copy()
-            self.best_theta, self.best_q = end.copy(), stats.q_mean
+            self.best_theta, self.best_q = measured.copy(), stats.q_mean
         elif stats.q_mean < self.best_q:
             branch, nxt = "improved", end.copy()
-            self.best_theta, self.best_q = end.copy(), stats.q_mean
+            self.best_theta, self.best_q = measured.copy(), stats.q_mean
             self.j, self.phase = 0, self.phase + 1
         elif self.j >= cfg.max_segments:
             branch, nxt = "reset", self.best_theta.copy()

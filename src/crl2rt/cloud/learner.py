@@ -70,6 +70,11 @@ class Learner:
         self.gamma = lc.gamma
         self.composer = PolicyComposer(cfg.composer, lc.gamma, self.seed)
         self.composer.begin(self._theta())
+        # the weights the edge runs (the last exported), and their row-weighted sum over the
+        # segment so far: the composer's ``best_weights: mean``
+        self.live_theta = self._theta()
+        self.ran_sum = np.zeros_like(self.live_theta)
+        self.live_rows = 0
         self.segment_costs = np.zeros(cfg.composer.segment_steps)
         self.segment_levels = np.zeros(cfg.composer.segment_steps)
         self._abort_every = max(1, round(cfg.composer.abort_check_fraction * cfg.composer.segment_steps))
@@ -92,13 +97,21 @@ class Learner:
         # the cost of not tracking at all, lambda sum |r_k|, from the commands in the state
         self.segment_levels[n] = self._level_scale * np.abs(row[self._command_slice]).sum()
         c.rows += 1
+        self.live_rows += 1
         c.segment_rows = n = n + 1
         if not cc.enabled:
             c.segment_rows = n % cc.segment_steps
         elif n == cc.segment_steps:
-            self._decide(self.composer.end_segment(self._relative(n), self._theta()))
+            self._fold_live()
+            self._decide(self.composer.end_segment(self._relative(n), self._theta(), self.ran_sum / n))
         elif n % self._abort_every == 0 and self.composer.should_abort(relative := self._relative(n)):
             self._decide(self.composer.abort_segment(relative))
+
+    def _fold_live(self) -> None:
+        """Add the rows run since the last fold, each with the live weights, to the segment's sum."""
+        if self.live_rows:
+            self.ran_sum += self.live_rows * self.live_theta
+            self.live_rows = 0
 
     def _relative(self, n: int) -> np.ndarray:
         """The segment's first n costs relative to the cost of not tracking over them."""
@@ -109,6 +122,8 @@ class Learner:
         c = self.counters
         c.segments += 1
         c.segment_rows = 0
+        self.ran_sum[:] = 0.0
+        self.live_rows = 0
 
     def branches(self) -> dict[str, int]:
         """How often the composer took each branch (those taken at least once)."""
@@ -158,6 +173,8 @@ class Learner:
         """The actor as an edge blob and its new version number."""
         self.version += 1
         self.counters.exported += 1
+        self._fold_live()
+        self.live_theta = self._theta()
         return export_actor(self.actor, self.cfg), self.version
 
     def _theta(self) -> np.ndarray:

@@ -286,6 +286,9 @@ class ComposerConfig:
     # the margin holds for a mean over this fraction of L; over n steps it is
     # margin * sqrt(fraction * L / n), the way a mean's noise shrinks (0 = the same at every n)
     abort_margin_fraction: float = param(lo=0, hi=1, source="calibrated")
+    # the weights an improving segment leaves as the best: its end weights (the paper: all its
+    # updates) or the mean of the weights the edge ran over it, row-weighted (what its Q-bar measured)
+    best_weights: str = param(choices=("end", "mean"), source="assumed")
 
 
 @dataclass(frozen=True)
