@@ -192,13 +192,3 @@ def test_best_weights_mean_keeps_the_weights_the_segment_ran(cfg):
     assert np.array_equal(c.best_theta, np.full(6, 6.0))
     # the default keeps the end weights whatever the segment ran
     assert cfg.composer.best_weights == "end"
-
-
-def test_best_weights_auto_keeps_the_end_only_after_a_descent(cfg):
-    c = PolicyComposer(cfg.replace(**{"composer.best_weights": "auto"}).composer, GAMMA, seed=0)
-    c.begin(np.ones(6))
-    c.end_segment(_costs(1.0, slope=1e-3), np.full(6, 2.0), np.full(6, 1.5))  # cost rose: the mean
-    assert np.array_equal(c.best_theta, np.full(6, 1.5))
-    c.end_segment(_costs(1.5, seed=1), np.full(6, 3.0), np.full(6, 2.5))
-    d = c.end_segment(_costs(0.6, slope=-1e-3), np.full(6, 7.0), np.full(6, 6.0))  # it fell: the end
-    assert d.branch == "improved" and np.array_equal(c.best_theta, np.full(6, 7.0))

@@ -121,8 +121,7 @@ class PolicyComposer:
         cfg = self.cfg
         stats = segment_stats(costs, self.gamma)
         start, end = self.theta_start, theta_end
-        mean = cfg.best_weights == "mean" or (cfg.best_weights == "auto" and stats.slope >= 0.0)
-        measured = theta_ran if mean and theta_ran is not None else end
+        measured = theta_ran if cfg.best_weights == "mean" and theta_ran is not None else end
         if self.prev is None:
             branch, nxt = "first", end.copy()
             self.best_theta, self.best_q = measured.copy(), stats.q_mean

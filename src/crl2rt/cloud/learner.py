@@ -9,6 +9,8 @@ Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tup
 cost relative to the cost of not tracking at all (lambda sum |r_k| over the segment), so that
 the random amplitude schedule does not decide which segment looks better. Every
 ``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
+It also sums, row by row, the weights it last exported (taken as what the edge ran), so that
+the composer can keep their mean over the segment (``composer.best_weights: mean``).
 ``export()`` gives the actor as an edge weight blob with a new version number. Sans-IO: rows
 in, blobs out; no clock.
 """
