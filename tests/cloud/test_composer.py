@@ -190,5 +190,8 @@ def test_best_weights_mean_keeps_the_weights_the_segment_ran(cfg):
     d = c.end_segment(_costs(0.5), np.full(6, 7.0), np.full(6, 6.0))
     assert d.branch == "improved" and np.array_equal(d.theta, np.full(6, 7.0))
     assert np.array_equal(c.best_theta, np.full(6, 6.0))
-    # the default keeps the end weights whatever the segment ran
-    assert cfg.composer.best_weights == "end"
+    # with "end" (the paper's rule) the end weights, whatever the segment ran
+    e = PolicyComposer(cfg.replace(**{"composer.best_weights": "end"}).composer, GAMMA, seed=0)
+    e.begin(np.ones(6))
+    e.end_segment(_costs(1.0), np.full(6, 2.0), np.full(6, 1.5))
+    assert np.array_equal(e.best_theta, np.full(6, 2.0))

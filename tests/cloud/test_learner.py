@@ -144,7 +144,7 @@ def test_without_a_margin_segments_run_their_full_length(cfg):
 
 
 def test_best_weights_mean_keeps_the_mean_of_the_weights_the_edge_ran(cfg):
-    c = cfg.replace(**{"composer.segment_steps": 400, "composer.best_weights": "mean"})
+    c = cfg.replace(**{"composer.segment_steps": 400})  # the default: the mean
     learner = Learner(c, "cpu")
     a, b = np.full_like(learner._theta(), 0.01), np.full_like(learner._theta(), 0.05)
     learner._set_theta(a)
@@ -156,7 +156,7 @@ def test_best_weights_mean_keeps_the_mean_of_the_weights_the_edge_ran(cfg):
     assert learner.counters.segments == 1  # the first segment: its Q-bar and these weights
     np.testing.assert_allclose(learner.composer.best_theta, (100 * a + 300 * b) / 400, rtol=1e-6)
     assert np.array_equal(learner._theta(), b.astype(np.float32))  # learning goes on from the end
-    end = Learner(cfg.replace(**{"composer.segment_steps": 400}), "cpu")  # the default: the end
+    end = Learner(cfg.replace(**{"composer.segment_steps": 400, "composer.best_weights": "end"}), "cpu")
     end._set_theta(a)
     end.export()
     _feed_costs(end, [0.1] * 400)

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from crl2rt.config import load_config
 from crl2rt.experiment.cells import CURVE_BIN, PRESETS, Cell, cells_for, finished, run_cell, save_cell
 from crl2rt.paper import CONDITIONS, CONTROLLERS
 
@@ -63,6 +64,10 @@ def test_a_composer_change_reruns_crl2rt_cells_and_keeps_the_controller_alone(tm
     save_cell(inside, row, curve, tmp_path)  # the resume check reads only the summary's keys
     assert finished(inside, tmp_path) is not None
     assert finished(Cell("load1-60hz", "pid", "crl2rt", 0, steps, after), tmp_path) is None
+    # an override that sets what is now the default is the same cell as no override
+    default = (("composer.abort_margin", load_config().composer.abort_margin),)
+    save_cell(Cell("load1-60hz", "pid", "crl2rt", 0, steps, default), row, curve, tmp_path)
+    assert finished(Cell("load1-60hz", "pid", "crl2rt", 0, steps), tmp_path) is not None
 
 
 @pytest.mark.slow

@@ -13,8 +13,9 @@ Our reading (docs/learning.md), cost minimised throughout:
   (more negative = faster descent) and c_j the residual spread (Eq. 75).
 - **improved**: Q-bar_j lower than the best so far (Q-bar_{g,0}): keep all updates; these
   weights become the best and a new phase starts (lines 1-3). With ``best_weights: mean``
-  (ours) the best becomes the row-weighted mean of the weights the segment ran instead, since
-  the weights move during a segment and its Q-bar measured all of them (so does "first").
+  (ours, the default) the best becomes the row-weighted mean of the weights the segment ran
+  instead, since the weights move during a segment and its Q-bar measured all of them (so does
+  "first"); ``end`` is the paper's rule.
 - **reset**: N segments without improvement: back to the best weights, new phase (5-7).
 - otherwise, compared with the previous segment (lines 10-21; the branch labels decide,
   since the paper's inequalities are written for a maximised quantity):
@@ -115,7 +116,7 @@ class PolicyComposer:
         """Decide the weights of the next segment from this one's costs and end weights.
 
         ``theta_ran``: the mean of the weights the segment's costs were made with; with
-        ``best_weights: mean`` an improving segment leaves these as the best, not its end."""
+        ``best_weights: mean`` an improving segment leaves these as the best (without them, its end)."""
         if self.theta_start is None:
             raise RuntimeError("PolicyComposer.begin() must be called before end_segment()")
         cfg = self.cfg

@@ -288,7 +288,7 @@ class ComposerConfig:
     abort_margin_fraction: float = param(lo=0, hi=1, source="calibrated")
     # the weights an improving segment leaves as the best: its end weights (the paper: all its
     # updates) or the mean of the weights the edge ran over it, row-weighted (what its Q-bar measured)
-    best_weights: str = param(choices=("end", "mean"), source="assumed")
+    best_weights: str = param(choices=("end", "mean"), source="calibrated")
 
 
 @dataclass(frozen=True)

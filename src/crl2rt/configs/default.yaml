@@ -148,8 +148,8 @@ composer:                  # Alg. 2
   abort_check_fraction: 0.125 # checked every this fraction of L, from the first on     [assumed]
   abort_margin_fraction: 0.25  # the margin is for a mean over this fraction of L; over n steps
                            # margin * sqrt(this * L / n), as the noise of a mean; 0 = flat [calibrated]
-  best_weights: end        # kept as the best by an improving segment: end (all its updates, the
-                           # paper) | mean (of the weights the edge ran, what its Q-bar measured) [assumed]
+  best_weights: mean       # kept as the best by an improving segment: mean (of the weights the edge
+                           # ran, what its Q-bar measured) | end (all its updates, the paper)  [calibrated]
 
 runner:                    # in-process stand-ins for the asynchronous cloud
   updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)

@@ -49,11 +49,6 @@ class Cell:
 
         return load_config(condition=self.condition, overrides=dict(self.overrides)).replace(seed=self.seed)
 
-    def read_overrides(self, overrides=None) -> list[list[Any]]:
-        """The overrides (this cell's, or those saved in a summary) of sections its mode reads."""
-        given = self.overrides if overrides is None else overrides
-        return [list(o) for o in given if o[0].split(".")[0] not in UNREAD[self.mode]]
-
     def resume_hash(self) -> str:
         """Hash of the effective config without the sections this cell's mode never reads."""
         return self.config().hash(without=UNREAD[self.mode])
@@ -159,8 +154,6 @@ def finished(cell: Cell, out_dir: str | Path) -> dict[str, Any] | None:
     spec, resume = saved.pop("cell_spec", None), saved.pop("resume_hash", None)
     if spec is None or spec["steps"] != cell.steps:
         return None  # another preset's cell under the same name: run it again
-    if cell.read_overrides(spec["overrides"]) != cell.read_overrides():
-        return None  # run with other settings that this mode reads
     if resume != cell.resume_hash():
-        return None  # the defaults changed since: the saved result is not this cell's
+        return None  # another effective config in the sections this mode reads: run it again
     return saved
