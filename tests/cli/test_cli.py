@@ -153,6 +153,9 @@ def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     saved = json.loads((out / "results.json").read_text())
     assert {c["mode"] for c in saved["cells"]} == {"classical", "crl2rt"}
     assert saved["meta"]["overrides"] == {}
+    speed = saved["meta"]["speed"]  # the machine's speed, beside the wall times
+    assert speed["plant_step_us"] > 0 and speed["edge_step_us"] > 0 and speed["learner_update_ms"] > 0
+    assert "machine speed at the start: edge step" in (out / "report.md").read_text()
 
 
 def _children(pid: int) -> set[int]:

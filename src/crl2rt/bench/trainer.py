@@ -19,13 +19,21 @@ from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
 
 
-def _rows(cfg, n: int) -> np.ndarray:
+def transition_rows(cfg, n: int, step_times: np.ndarray | None = None) -> np.ndarray:
+    """n transition rows of a classical-only life; with ``step_times`` (n, 2), the seconds of
+    each edge step and plant step go there."""
     plant, node = Plant(cfg), EdgeNode(cfg, classical_only=True)
     phi = plant.reset()
     node.reset(phi)
     rows = np.empty((n, tr.TransitionLayout(cfg.task.state_dim).width))
+    clock = time.perf_counter
     for k in range(n):
-        phi = plant.step(node.step(k, phi, 0.0))
+        t0 = clock()
+        action = node.step(k, phi, 0.0)
+        t1 = clock()
+        phi = plant.step(action)
+        if step_times is not None:
+            step_times[k] = (t1 - t0, clock() - t1)
         rows[k] = node.transition
     return rows
 
@@ -63,7 +71,7 @@ def run(updates: int = 300, devices: tuple[str, ...] | None = None) -> dict[str,
     cfg = load_config(condition="load1-60hz")
     if devices is None:
         devices = ("cpu", "cuda") if torch.cuda.is_available() else ("cpu",)
-    rows = _rows(cfg, cfg.learner.replay_size + 1)
+    rows = transition_rows(cfg, cfg.learner.replay_size + 1)
     results = [bench_device(cfg, d, rows, updates) for d in devices]
     return {"critic_batch": cfg.learner.critic_batch, "actor_batch": cfg.learner.actor_batch,
             "critic_hidden": list(cfg.network.critic_hidden),

@@ -31,7 +31,7 @@ def _seeds(text: str) -> list[int]:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from crl2rt.experiment import latency, tables
+    from crl2rt.experiment import latency, speed, tables
     from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
     from crl2rt.experiment.engine import run_matrix
 
@@ -45,8 +45,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     print(f"crl2rt experiment: preset {args.preset} ({PRESETS[args.preset].about}); {len(cells)} "
           f"cells into {out}" + "".join(f"; {k}={v}" for k, v in extra.items()), file=sys.stderr)
+    machine_speed = speed.measure()  # the speed the wall times below were measured at
+    print(f"machine speed: {speed.describe(machine_speed)}", file=sys.stderr)
+    matrix_started = time.perf_counter()
     rows = run_matrix(cells, out, args.workers, args.ray, progress=not args.quiet)
-    matrix_s = time.perf_counter() - started
+    matrix_s = time.perf_counter() - matrix_started
     t11, records = tables.table11(rows)
     rl_md = tables.rl_table(rows) if rl else ""
     figs = tables.figures(rows, out / "cells", out)
@@ -61,6 +64,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             "matrix_wall_s": matrix_s, "total_wall_s": time.perf_counter() - started,
             "workers": args.workers or os.cpu_count(), "engine": "ray" if args.ray else "local",
             "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+            "speed": machine_speed,
             "table11": records}
     tables.write_results(rows, out, meta)
     (out / "table11.md").write_text(t11)
@@ -69,7 +73,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     met = sum(r["target_met"] for r in records)
     report = (f"# crl2rt experiment, preset {args.preset}\n\n{len(cells)} cells, seeds {args.seeds}, "
               f"matrix {matrix_s / 60:.1f} min, total {meta['total_wall_s'] / 60:.1f} min on "
-              f"{meta['machine']}.\n\n## Table 11 analog (last-quarter cost)\n\n{t11}\n"
+              f"{meta['machine']}; machine speed at the start: {speed.describe(machine_speed)}."
+              f"\n\n## Table 11 analog (last-quarter cost)\n\n{t11}\n"
               f"Targets met: {met} of {len(records)} cells.\n\n"
               + (f"## Against off-the-shelf RL\n\n{rl_md}\n" if rl_md else "")
               + (f"## Table 7 analog (per-stage time)\n\n{t7}\n" if t7 else "")
