@@ -96,6 +96,7 @@ def figures(rows: list[dict[str, Any]], cells_dir: str | Path, out_dir: str | Pa
     """Figs. 10-12 analog: per controller, six panels (conditions), classical vs CRL2RT cost
     over training (seed 0's curve, a ``smooth``-point moving mean). Returns the PNG paths."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import EngFormatter, MaxNLocator
 
     paths = []
     seed0 = min(r["seed"] for r in rows) if rows else 0
@@ -118,6 +119,8 @@ def figures(rows: list[dict[str, Any]], cells_dir: str | Path, out_dir: str | Pa
                         label=f"{k.upper()} alone" if mode == "classical" else f"CRL2RT({k.upper()})")
             ax.set_title(c, fontsize=10)
             ax.set_xlabel("control step")
+            ax.xaxis.set_major_locator(MaxNLocator(5))
+            ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 10k, 450k: no run-together labels
             ax.set_ylabel("cost (Eq. 17)")
             ax.grid(alpha=0.3)
         next(ax for ax in axes.flat if ax.lines).legend(fontsize=8)
