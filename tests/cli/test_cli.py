@@ -155,7 +155,15 @@ def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     assert saved["meta"]["overrides"] == {}
     speed = saved["meta"]["speed"]  # the machine's speed, beside the wall times
     assert speed["plant_step_us"] > 0 and speed["edge_step_us"] > 0 and speed["learner_update_ms"] > 0
+    assert "(2 run, 0 reused)" in (out / "report.md").read_text()
     assert "machine speed at the start: edge step" in (out / "report.md").read_text()
+    # a re-run reuses both cells, measures nothing, and keeps the first run's timing in runs.jsonl
+    assert main(["experiment", "--preset", "smoke", "--conditions", "load1-60hz", "--controllers", "pid",
+                 "--rl", "none", "--no-latency", "--quiet", "--out", str(out)]) == 0
+    first, again = (json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines())
+    assert (first["cells_run"], again["cells_run"], again["cells_reused"]) == (2, 0, 2)
+    assert first["speed"] == speed and again["speed"] is None
+    assert "(0 run, 2 reused)" in (out / "report.md").read_text()
 
 
 def _children(pid: int) -> set[int]:

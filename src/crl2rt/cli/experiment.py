@@ -3,7 +3,9 @@
 6 conditions x {PID, APID, MRAC} x {alone, inside CRL2RT} x seeds, plus TD3 and SAC on the
 preset's conditions; cells in parallel (local pool or Ray), finished cells skipped on a re-run.
 Writes to ``--out``: results.json, results.csv, table11.md, table7.md, rl.md, fig-{pid,apid,
-mrac}.png, report.md (all of them together), and cells/<cell>/ (curve.npy, summary.json).
+mrac}.png, report.md (all of them together), cells/<cell>/ (curve.npy, summary.json), and
+appends to runs.jsonl one line per invocation (start time, cells run and reused, wall time, and
+the machine's speed measured before the first cell).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import os
 import platform
 import sys
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 from crl2rt.cli.args import choices_list, overrides, positive
@@ -33,7 +36,7 @@ def _seeds(text: str) -> list[int]:
 def cmd_experiment(args: argparse.Namespace) -> int:
     from crl2rt.experiment import latency, speed, tables
     from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
-    from crl2rt.experiment.engine import run_matrix
+    from crl2rt.experiment.engine import pending, run_matrix
 
     rl = [] if args.rl and "none" in args.rl else args.rl or list(RL_AGENTS)
     extra = overrides(args.set)
@@ -42,11 +45,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     cells[0].config()  # a bad key or value fails here, before any cell runs
     out = Path(args.out or f"runs/experiment-{args.preset}")
     out.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
+    started, started_utc = time.perf_counter(), datetime.now(UTC)
+    n_run = len(pending(cells, out))
     print(f"crl2rt experiment: preset {args.preset} ({PRESETS[args.preset].about}); {len(cells)} "
-          f"cells into {out}" + "".join(f"; {k}={v}" for k, v in extra.items()), file=sys.stderr)
-    machine_speed = speed.measure()  # the speed the wall times below were measured at
-    print(f"machine speed: {speed.describe(machine_speed)}", file=sys.stderr)
+          f"cells into {out}, {n_run} to run, {len(cells) - n_run} finished before"
+          + "".join(f"; {k}={v}" for k, v in extra.items()), file=sys.stderr)
+    machine_speed = speed.measure() if n_run else None  # the speed the cells' wall times are at
+    if machine_speed:
+        print(f"machine speed: {speed.describe(machine_speed)}", file=sys.stderr)
     matrix_started = time.perf_counter()
     rows = run_matrix(cells, out, args.workers, args.ray, progress=not args.quiet)
     matrix_s = time.perf_counter() - matrix_started
@@ -61,19 +67,27 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         t7 = latency.table7(latency.measure(args.latency_steps))
         (out / "table7.md").write_text(t7)
     meta = {"preset": args.preset, "seeds": args.seeds, "cells": len(cells), "overrides": extra,
+            "started_utc": started_utc.isoformat(timespec="seconds"), "cells_run": n_run,
+            "cells_reused": len(cells) - n_run,
             "matrix_wall_s": matrix_s, "total_wall_s": time.perf_counter() - started,
             "workers": args.workers or os.cpu_count(), "engine": "ray" if args.ray else "local",
             "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
             "speed": machine_speed,
             "table11": records}
     tables.write_results(rows, out, meta)
+    # every invocation's timing, kept: results.json describes only the latest, which after a
+    # re-run that reuses every cell says nothing about the run that made them
+    with open(out / "runs.jsonl", "a") as log:
+        log.write(json.dumps({k: v for k, v in meta.items() if k != "table11"}) + "\n")
     (out / "table11.md").write_text(t11)
     if rl_md:
         (out / "rl.md").write_text(rl_md)
     met = sum(r["target_met"] for r in records)
-    report = (f"# crl2rt experiment, preset {args.preset}\n\n{len(cells)} cells, seeds {args.seeds}, "
-              f"matrix {matrix_s / 60:.1f} min, total {meta['total_wall_s'] / 60:.1f} min on "
-              f"{meta['machine']}; machine speed at the start: {speed.describe(machine_speed)}."
+    speed_line = (f"; machine speed at the start: {speed.describe(machine_speed)}" if machine_speed
+                  else " (every cell was finished before; runs.jsonl has the runs that made them)")
+    report = (f"# crl2rt experiment, preset {args.preset}\n\n{len(cells)} cells ({n_run} run, "
+              f"{len(cells) - n_run} reused), seeds {args.seeds}, matrix {matrix_s / 60:.1f} min, "
+              f"total {meta['total_wall_s'] / 60:.1f} min on {meta['machine']}{speed_line}."
               f"\n\n## Table 11 analog (last-quarter cost)\n\n{t11}\n"
               f"Targets met: {met} of {len(records)} cells.\n\n"
               + (f"## Against off-the-shelf RL\n\n{rl_md}\n" if rl_md else "")

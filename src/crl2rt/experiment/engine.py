@@ -61,6 +61,11 @@ class _Bars:
         self.overall.close()
 
 
+def pending(cells: list[Cell], out_dir: str | Path) -> list[Cell]:
+    """The cells with no finished result in ``out_dir``: those ``run_matrix`` will run."""
+    return [c for c in cells if finished(c, Path(out_dir) / "cells") is None]
+
+
 def run_matrix(cells: list[Cell], out_dir: str | Path, workers: int | None = None,
                ray_address: str | None = None, progress: bool = True, on_row=None) -> list[dict]:
     """Rows of every cell, in the order given; finished cells are read back, not re-run."""
