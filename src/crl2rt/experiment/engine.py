@@ -61,9 +61,21 @@ class _Bars:
         self.overall.close()
 
 
+def _split(cells: list[Cell], cells_dir: Path) -> tuple[dict[str, dict], list[Cell]]:
+    """The rows of the finished cells by name, and the cells still to run."""
+    rows, todo = {}, []
+    for cell in cells:
+        row = finished(cell, cells_dir)
+        if row is None:
+            todo.append(cell)
+        else:
+            rows[cell.name] = row
+    return rows, todo
+
+
 def pending(cells: list[Cell], out_dir: str | Path) -> list[Cell]:
     """The cells with no finished result in ``out_dir``: those ``run_matrix`` will run."""
-    return [c for c in cells if finished(c, Path(out_dir) / "cells") is None]
+    return _split(cells, Path(out_dir) / "cells")[1]
 
 
 def run_matrix(cells: list[Cell], out_dir: str | Path, workers: int | None = None,
@@ -71,14 +83,7 @@ def run_matrix(cells: list[Cell], out_dir: str | Path, workers: int | None = Non
     """Rows of every cell, in the order given; finished cells are read back, not re-run."""
     out_dir = Path(out_dir)
     (out_dir / "cells").mkdir(parents=True, exist_ok=True)
-    rows: dict[str, dict] = {}
-    todo = []
-    for cell in cells:
-        row = finished(cell, out_dir / "cells")
-        if row is None:
-            todo.append(cell)
-        else:
-            rows[cell.name] = row
+    rows, todo = _split(cells, out_dir / "cells")
     bars = _Bars(sum(c.steps for c in todo), len(todo), progress)
 
     def done(row: dict) -> None:
