@@ -2,10 +2,11 @@
 
 One file written by ``torch.save`` holding only tensors, numbers, strings, lists and dicts:
 actor and critic weights, both Lion states, the replay ring and its generator, the composer
-(best weights, previous segment, phase counters, its NumPy generator state), the segment's
-costs, the weights the edge runs and their sum over the segment, counters, the weight version,
-torch's RNG state and the config hash. ``load`` reads it with ``torch.load(weights_only=True)``
-(no code can run from the file) and refuses a checkpoint made under another config.
+(best weights, previous segment, phase counters, its NumPy generator state), the fit of the
+level exponent, the segment's costs, the weights the edge runs and their sum over the segment,
+counters, the weight version, torch's RNG state and the config hash. ``load`` reads it with
+``torch.load(weights_only=True)`` (no code can run from the file) and refuses a checkpoint
+made under another config.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import torch
 from crl2rt.cloud.learner import Learner
 from crl2rt.errors import Crl2rtError
 
-FORMAT = 1
+FORMAT = 2  # 2: the composer's levels and the level fit
 
 
 class CheckpointError(Crl2rtError):
@@ -40,6 +41,7 @@ def save(learner: Learner, path: str | Path) -> Path:
         "actor": learner.actor.state_dict(), "critic": learner.critic.state_dict(),
         "actor_opt": learner.actor_opt.state_dict(), "critic_opt": learner.critic_opt.state_dict(),
         "replay": learner.replay.state_dict(), "composer": comp,
+        "level_fit": None if learner.level_fit is None else learner.level_fit.state_dict(),
         "segment_costs": _tensor(learner.segment_costs),
         "segment_levels": _tensor(learner.segment_levels),
         "live_theta": _tensor(learner.live_theta), "ran_sum": _tensor(learner.ran_sum),
@@ -74,6 +76,8 @@ def load(learner: Learner, path: str | Path) -> Learner:
     for key in ("best_theta", "theta_start"):
         comp[key] = None if comp[key] is None else comp[key].cpu().numpy()
     learner.composer.load_state_dict(comp)
+    if learner.level_fit is not None:
+        learner.level_fit.load_state_dict(state["level_fit"])
     learner.segment_costs[:] = state["segment_costs"].cpu().numpy()
     learner.segment_levels[:] = state["segment_levels"].cpu().numpy()
     learner.live_theta = state["live_theta"].cpu().numpy()

@@ -31,6 +31,11 @@ Our reading (docs/learning.md), cost minimised throughout:
   weights then costs a fraction of a segment instead of the whole of it. With
   ``abort_margin_fraction`` f the margin is that of a mean over f L steps and, for a mean over
   n, scales as sqrt(f L / n): the same number of noise deviations at every check.
+- **level** (ours): every statistic is judged divided by level^p, level the mean over the
+  segment of the reference's own cost lambda sum |r_k| and p = ``level_exponent`` (set by the
+  learner: 1, or fitted online, cloud/difficulty.py), so that a segment that drew small
+  amplitudes does not look better for it. Raw statistics and their levels are kept, so a change
+  of p re-judges the best and the previous segment on the same footing.
 """
 
 from __future__ import annotations
@@ -76,12 +81,28 @@ class PolicyComposer:
         self.gamma = gamma
         self.rng = np.random.default_rng(seed)
         self.best_theta: np.ndarray | None = None
-        self.best_q = np.inf
-        self.prev: SegmentStats | None = None
+        self.level_exponent = 1.0  # p
+        self._best = (np.inf, 1.0)  # raw Q-bar of the best segment and its level
+        self._prev: tuple[SegmentStats, float] | None = None  # raw statistics and level
         self.theta_start: np.ndarray | None = None
         self.j = 0  # segments into the current phase
         self.phase = 0  # g
         self.counts = dict.fromkeys(BRANCHES, 0)
+
+    def _judged(self, stats: SegmentStats, level: float) -> SegmentStats:
+        f = max(level, 1e-12) ** -self.level_exponent
+        return SegmentStats(stats.q_mean * f, stats.slope * f, stats.spread * f)
+
+    @property
+    def best_q(self) -> float:
+        """The best segment's Q-bar as judged now (divided by its level^p)."""
+        q, level = self._best
+        return q * max(level, 1e-12) ** -self.level_exponent
+
+    @property
+    def prev(self) -> SegmentStats | None:
+        """The previous segment's statistics as judged now."""
+        return None if self._prev is None else self._judged(*self._prev)
 
     def begin(self, theta: np.ndarray) -> None:
         """The weights the first segment starts from."""
@@ -96,47 +117,53 @@ class PolicyComposer:
         margin, steps = self.cfg.abort_margin, self.cfg.abort_margin_fraction * self.cfg.segment_steps
         return margin * math.sqrt(steps / n) if steps else margin
 
-    def should_abort(self, costs: np.ndarray) -> bool:
-        """Whether the segment so far (its first costs) is already worse than the best by the margin."""
-        if self.cfg.abort_margin <= 0.0 or self.prev is None or len(costs) == 0:
+    def should_abort(self, costs: np.ndarray, level: float = 1.0) -> bool:
+        """Whether the segment so far (its first costs, their mean level) is already worse than
+        the best by the margin."""
+        if self.cfg.abort_margin <= 0.0 or self._prev is None or len(costs) == 0:
             return False
         margin = self.abort_margin(len(costs))
-        return float(np.mean(costs)) / (1.0 - self.gamma) > self.best_q * (1.0 + margin)
+        q = float(np.mean(costs)) / (1.0 - self.gamma) * max(level, 1e-12) ** -self.level_exponent
+        return q > self.best_q * (1.0 + margin)
 
-    def abort_segment(self, costs: np.ndarray) -> Decision:
-        """End the segment early (its first costs): back to the best weights, new phase."""
-        stats = segment_stats(costs, self.gamma)
+    def abort_segment(self, costs: np.ndarray, level: float = 1.0) -> Decision:
+        """End the segment early (its first costs, their mean level): back to the best weights,
+        new phase."""
+        raw = segment_stats(costs, self.gamma)
         self.j, self.phase = 0, self.phase + 1
-        self.prev, self.theta_start = stats, self.best_theta.copy()
+        self._prev, self.theta_start = (raw, level), self.best_theta.copy()
         self.counts["abort"] += 1
-        return Decision("abort", self.best_theta.copy(), stats)
+        return Decision("abort", self.best_theta.copy(), self._judged(raw, level))
 
     def end_segment(self, costs: np.ndarray, theta_end: np.ndarray,
-                    theta_ran: np.ndarray | None = None) -> Decision:
+                    theta_ran: np.ndarray | None = None, level: float = 1.0) -> Decision:
         """Decide the weights of the next segment from this one's costs and end weights.
 
         ``theta_ran``: the mean of the weights the segment's costs were made with; with
-        ``best_weights: mean`` an improving segment leaves these as the best (without them, its end)."""
+        ``best_weights: mean`` an improving segment leaves these as the best (without them, its end).
+        ``level``: the mean reference level over the segment (1: the costs as they are)."""
         if self.theta_start is None:
             raise RuntimeError("PolicyComposer.begin() must be called before end_segment()")
         cfg = self.cfg
-        stats = segment_stats(costs, self.gamma)
+        raw = segment_stats(costs, self.gamma)
+        stats = self._judged(raw, level)
         start, end = self.theta_start, theta_end
         measured = theta_ran if cfg.best_weights == "mean" and theta_ran is not None else end
-        if self.prev is None:
+        if self._prev is None:
             branch, nxt = "first", end.copy()
-            self.best_theta, self.best_q = measured.copy(), stats.q_mean
+            self.best_theta, self._best = measured.copy(), (raw.q_mean, level)
         elif stats.q_mean < self.best_q:
             branch, nxt = "improved", end.copy()
-            self.best_theta, self.best_q = measured.copy(), stats.q_mean
+            self.best_theta, self._best = measured.copy(), (raw.q_mean, level)
             self.j, self.phase = 0, self.phase + 1
         elif self.j >= cfg.max_segments:
             branch, nxt = "reset", self.best_theta.copy()
             self.j, self.phase = 0, self.phase + 1
         else:
             self.j += 1
-            faster = stats.slope < self.prev.slope
-            calmer = stats.spread <= self.prev.spread
+            prev = self.prev
+            faster = stats.slope < prev.slope
+            calmer = stats.spread <= prev.spread
             if faster and calmer:
                 branch, nxt = "accept", end.copy()
             elif faster:
@@ -147,22 +174,25 @@ class PolicyComposer:
             else:
                 branch = "explore"
                 nxt = self.best_theta + self.noise(cfg.noise_explore, self.best_theta)
-        self.prev = stats
+        self._prev = (raw, level)
         self.theta_start = nxt
         self.counts[branch] += 1
         return Decision(branch, nxt, stats)
 
     def state_dict(self) -> dict:
-        p = self.prev
-        return {"best_theta": self.best_theta, "best_q": self.best_q,
-                "prev": None if p is None else [p.q_mean, p.slope, p.spread],
+        p = self._prev
+        return {"best_theta": self.best_theta, "best_q": float(self._best[0]),
+                "best_level": float(self._best[1]), "level_exponent": float(self.level_exponent),
+                "prev": None if p is None else [p[0].q_mean, p[0].slope, p[0].spread, float(p[1])],
                 "theta_start": self.theta_start, "j": self.j, "phase": self.phase,
                 "counts": dict(self.counts), "rng": self.rng.bit_generator.state}
 
     def load_state_dict(self, state: dict) -> None:
         self.best_theta = state["best_theta"]
-        self.best_q = float(state["best_q"])
-        self.prev = None if state["prev"] is None else SegmentStats(*state["prev"])
+        self._best = (float(state["best_q"]), float(state["best_level"]))
+        self.level_exponent = float(state["level_exponent"])
+        p = state["prev"]
+        self._prev = None if p is None else (SegmentStats(*p[:3]), float(p[3]))
         self.theta_start = state["theta_start"]
         self.j, self.phase = int(state["j"]), int(state["phase"])
         self.counts = dict.fromkeys(BRANCHES, 0) | dict(state["counts"])

@@ -6,8 +6,10 @@ no bootstrap past a damage), then one actor step on ``actor_batch`` (16) states 
 Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tuples exist.
 ``observe(row)`` takes every edge transition; every ``segment_steps`` rows the policy composer
 (Alg. 2) decides the actor weights the next segment starts from, judging the segment by its
-cost relative to the cost of not tracking at all (lambda sum |r_k| over the segment), so that
-the random amplitude schedule does not decide which segment looks better. Every
+cost divided by the level of its reference (the cost of not tracking at all, lambda sum |r_k|
+over the segment) to the power p, 1 or fitted online (``composer.level_rule``,
+cloud/difficulty.py), so that the random amplitude schedule does not decide which segment looks
+better. Every
 ``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
 It also sums, row by row, the weights it last exported (taken as what the edge ran), so that
 the composer can keep their mean over the segment (``composer.best_weights: mean``).
@@ -25,6 +27,7 @@ from lion_pytorch import Lion
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from crl2rt.cloud.composer import PolicyComposer
+from crl2rt.cloud.difficulty import LevelExponent
 from crl2rt.cloud.networks import build_actor, build_critic, export_actor
 from crl2rt.cloud.replay import ReplayBuffer
 from crl2rt.config import Config
@@ -83,6 +86,9 @@ class Learner:
         n_hist = 8 * (cfg.task.history + 1)  # the current commands r_k follow the (o, a) pairs
         self._command_slice = slice(tr.HEADER + n_hist, tr.HEADER + n_hist + 4)
         self._level_scale = cfg.task.cost_scale * cfg.task.angle_scale_rad
+        hold_steps = max(1, round(cfg.reference.amplitude_hold_s / cfg.sim.dt))
+        self.level_fit = (LevelExponent(hold_steps, cfg.composer.level_fit_blocks)
+                          if cfg.composer.level_rule == "fit" else None)
         self.counters = LearnerCounters()
         self.version = 0
         self.last_losses = (float("nan"), float("nan"))
@@ -95,9 +101,11 @@ class Learner:
             c.tuples += 1
         cc = self.cfg.composer
         n = c.segment_rows
-        self.segment_costs[n] = row[tr.COST]
+        self.segment_costs[n] = cost = row[tr.COST]
         # the cost of not tracking at all, lambda sum |r_k|, from the commands in the state
-        self.segment_levels[n] = self._level_scale * np.abs(row[self._command_slice]).sum()
+        self.segment_levels[n] = level = self._level_scale * np.abs(row[self._command_slice]).sum()
+        if self.level_fit is not None:
+            self.level_fit.add(cost, level)
         c.rows += 1
         self.live_rows += 1
         c.segment_rows = n = n + 1
@@ -105,9 +113,9 @@ class Learner:
             c.segment_rows = n % cc.segment_steps
         elif n == cc.segment_steps:
             self._fold_live()
-            self._decide(self.composer.end_segment(self._relative(n), self._theta(), self.ran_sum / n))
-        elif n % self._abort_every == 0 and self.composer.should_abort(relative := self._relative(n)):
-            self._decide(self.composer.abort_segment(relative))
+            self._decide(self.composer.end_segment(*self._segment(n, theta=True)))
+        elif n % self._abort_every == 0 and self.composer.should_abort(*self._segment(n)):
+            self._decide(self.composer.abort_segment(*self._segment(n)))
 
     def _fold_live(self) -> None:
         """Add the rows run since the last fold, each with the live weights, to the segment's sum."""
@@ -115,9 +123,15 @@ class Learner:
             self.ran_sum += self.live_rows * self.live_theta
             self.live_rows = 0
 
-    def _relative(self, n: int) -> np.ndarray:
-        """The segment's first n costs relative to the cost of not tracking over them."""
-        return self.segment_costs[:n] / max(float(self.segment_levels[:n].mean()), 1e-9)
+    def _segment(self, n: int, theta: bool = False) -> tuple:
+        """The composer's arguments for the segment's first n rows: their costs, [the end weights
+        and the mean of those run,] their mean level; p set from the fit first."""
+        if self.level_fit is not None:
+            self.composer.level_exponent = self.level_fit.value
+        level = float(self.segment_levels[:n].mean())
+        if theta:
+            return self.segment_costs[:n], self._theta(), self.ran_sum / n, level
+        return self.segment_costs[:n], level
 
     def _decide(self, decision) -> None:
         self._set_theta(decision.theta)

@@ -289,6 +289,10 @@ class ComposerConfig:
     # the weights an improving segment leaves as the best: its end weights (the paper: all its
     # updates) or the mean of the weights the edge ran over it, row-weighted (what its Q-bar measured)
     best_weights: str = param(choices=("end", "mean"), source="calibrated")
+    # segments judged on cost / level^p (level: the reference's own cost, lambda sum |r_k|):
+    # p = 1 (linear) or fitted online from blocks of one amplitude hold (fit; cloud/difficulty.py)
+    level_rule: str = param(choices=("linear", "fit"), source="calibrated")
+    level_fit_blocks: int = param(lo=2, hi=10_000, source="assumed")  # holds per group of the fit
 
 
 @dataclass(frozen=True)
