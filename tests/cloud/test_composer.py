@@ -195,3 +195,32 @@ def test_best_weights_mean_keeps_the_weights_the_segment_ran(cfg):
     e.begin(np.ones(6))
     e.end_segment(_costs(1.0), np.full(6, 2.0), np.full(6, 1.5))
     assert np.array_equal(e.best_theta, np.full(6, 2.0))
+
+
+def test_a_segment_is_judged_on_cost_over_level_to_the_power_p(composer):
+    """Cost ~ level^1.5: a segment that drew a smaller reference is not better for it at p = 1.5,
+    and looks better at p = 1 (the linear rule)."""
+    composer.level_exponent = 1.5
+    composer.end_segment(_costs(1.0), np.full(6, 2.0), level=1.0)
+    composer.end_segment(_costs(2.0, seed=1), np.full(6, 3.0), level=1.0)
+    easy = _costs(0.8 ** 1.5 * 1.001, seed=2)
+    assert composer.end_segment(easy, np.full(6, 4.0), level=0.8).branch != "improved"
+    linear = PolicyComposer(composer.cfg, GAMMA, seed=0)
+    linear.begin(np.ones(6))
+    linear.end_segment(_costs(1.0), np.full(6, 2.0), level=1.0)
+    linear.end_segment(_costs(2.0, seed=1), np.full(6, 3.0), level=1.0)
+    assert linear.end_segment(easy, np.full(6, 4.0), level=0.8).branch == "improved"
+
+
+def test_a_new_exponent_re_judges_the_best_and_the_previous_segment(composer):
+    composer.end_segment(_costs(0.5), np.full(6, 2.0), level=0.5)
+    composer.end_segment(_costs(0.4, slope=1e-3), np.full(6, 3.0), level=0.4)
+    assert composer.best_q == pytest.approx(10.0)  # Q-bar 5 at level 0.5, p = 1
+    prev = composer.prev
+    composer.level_exponent = 2.0
+    assert composer.best_q == pytest.approx(20.0)
+    assert composer.prev.q_mean == pytest.approx(prev.q_mean / 0.4)
+    assert composer.prev.slope == pytest.approx(prev.slope / 0.4)
+    # abort judges the running mean on the same footing: 0.5 at level 0.5 is the best at p = 2
+    assert not composer.should_abort(_costs(0.5)[:L // 4], level=0.5)
+    assert composer.should_abort(_costs(0.5)[:L // 4], level=0.3)

@@ -89,9 +89,11 @@ def test_export_versions_increase(cfg):
 
 
 def test_checkpoint_resume_continues_exactly(cfg, tmp_path):
-    small = cfg.replace(**{"composer.segment_steps": 20, "learner.critic_batch": 32})
+    small = cfg.replace(**{"composer.segment_steps": 20, "learner.critic_batch": 32,
+                           "reference.amplitude_hold_s": 0.002, "composer.level_rule": "fit",
+                           "composer.level_fit_blocks": 2})
     a = Learner(small, "cpu")
-    _feed(a, 50)
+    _feed(a, 50)  # the level fit: 6 groups of two 4-row blocks, and half a block
     path = checkpoint.save(a, tmp_path / "learner.pt")
     b = checkpoint.load(Learner(small, "cpu", seed=99), path)
     _feed(a, 30, start=50, seed=1)
@@ -99,6 +101,8 @@ def test_checkpoint_resume_continues_exactly(cfg, tmp_path):
     for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
         assert torch.equal(pa, pb)
     assert a.counters == b.counters and a.export() == b.export()
+    assert a.level_fit.state_dict() == b.level_fit.state_dict() and a.level_fit.groups == 10
+    assert a.composer.state_dict()["best_q"] == b.composer.state_dict()["best_q"]
 
 
 def test_checkpoint_refuses_another_config_and_garbage(cfg, tmp_path):
@@ -161,3 +165,25 @@ def test_best_weights_mean_keeps_the_mean_of_the_weights_the_edge_ran(cfg):
     end.export()
     _feed_costs(end, [0.1] * 400)
     np.testing.assert_allclose(end.composer.best_theta, a, rtol=1e-6)
+
+
+@pytest.mark.parametrize("rule", ["fit", "linear"])
+def test_the_level_exponent_is_fitted_from_the_rows_and_given_to_the_composer(cfg, rule):
+    """Cost = 0.1 level^1.4, the level redrawn every amplitude hold (100 steps here)."""
+    c = cfg.replace(**{"composer.level_rule": rule, "composer.level_fit_blocks": 4,
+                       "composer.segment_steps": 400, "reference.amplitude_hold_s": 0.05})
+    learner = Learner(c, "cpu")
+    lay, rng = learner.replay.layout, np.random.default_rng(0)
+    for k in range(1200):
+        if k % 100 == 0:
+            command = rng.uniform(0.5, 1.0)
+        row = _row(lay, k, 0.0, value=0.1)
+        row[learner._command_slice] = command
+        level = learner._level_scale * 4 * command
+        row[tr.COST] = 0.1 * level ** 1.4
+        learner.observe(row)
+    assert learner.counters.segments == 3
+    expected = 1.4 if rule == "fit" else 1.0
+    assert learner.composer.level_exponent == pytest.approx(expected, abs=1e-9)
+    if rule == "fit":
+        assert learner.level_fit.groups == 3

@@ -77,6 +77,7 @@ def test_crl2rt_and_rl_cells_learn_and_count_updates():
     assert row["updates"] > 500
     branches = row["composer_branches"]  # every segment end or abort, counted once
     assert branches["first"] == 1 and sum(branches.values()) >= 600 // 200
+    assert row["level_exponent"] == 1.0  # 600 steps: the fit needs two groups of 8 holds
     pytest.importorskip("stable_baselines3")
     row, _ = run_cell(Cell("load1-60hz", "td3", "rl", 0, 600))
     assert row["steps"] == 600 and row["updates"] > 0 and np.isfinite(row["cost_last_quarter"])

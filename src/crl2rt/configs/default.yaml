@@ -150,8 +150,8 @@ composer:                  # Alg. 2
                            # margin * sqrt(this * L / n), as the noise of a mean; 0 = flat [calibrated]
   best_weights: mean       # kept as the best by an improving segment: mean (of the weights the edge
                            # ran, what its Q-bar measured) | end (all its updates, the paper)  [calibrated]
-  level_rule: fit          # segments judged on cost / level^p, level = lambda sum |r_k| over the
-                           # segment: p fitted online (fit) or 1 (linear, the rule before) [calibrated]
+  level_rule: linear       # segments judged on cost / level^p, level = lambda sum |r_k| over the
+                           # segment: p = 1 (linear) or fitted online (fit; docs/learning.md) [calibrated]
   level_fit_blocks: 8      # the fit compares blocks of one amplitude hold within groups of this many [assumed]
 
 runner:                    # in-process stand-ins for the asynchronous cloud

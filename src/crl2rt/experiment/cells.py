@@ -105,6 +105,7 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
     started = time.perf_counter()
     cfg = cell.config()
     branches: dict[str, int] = {}
+    exponent = None
     if cell.mode == "rl":
         from crl2rt.experiment.sb3 import run_sb3
 
@@ -116,13 +117,15 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
                          device="cpu", progress=(lambda n, _info: progress(n)) if progress else None)
         costs, damage, updates = log.costs, log.damage_events, log.updates
         branches = log.learner.get("branches", {})
+        exponent = log.learner.get("level_exponent")
     row = {"cell": cell.name, "condition": cell.condition, "controller": cell.agent,
            "mode": cell.mode, "seed": cell.seed, "steps": len(costs),
            "cost_last_quarter": float(np.mean(costs[-max(1, len(costs) // 4) :])),
            "cost_mean": float(np.mean(costs)), "damage_events": int(damage), "updates": int(updates),
            "wall_s": time.perf_counter() - started, "config_hash": cfg.hash()}
-    if branches:  # results.json only: how often each composer branch was taken
+    if branches:  # results.json only: how often each composer branch was taken, the level's p
         row["composer_branches"] = dict(sorted(branches.items()))
+        row["level_exponent"] = exponent
     return row, _curve(np.asarray(costs))
 
 

@@ -147,6 +147,7 @@ class CloudRole:
     def report(self) -> dict:
         c = self.learner.counters
         return {**self.status(), "segments": c.segments, "branches": self.learner.branches(),
+                "level_exponent": self.learner.composer.level_exponent,
                 "trained_on": c.rows - self._rows_at_start,  # this process's rows (not a resumed
                 # checkpoint's), each observed by the learner into its replay
                 **self.peers.counters()}

@@ -112,6 +112,7 @@ def run(cfg: Config, controller: str, steps: int, *, classical_only: bool = Fals
         c = learner.counters
         learner_info = {"updates": c.updates, "tuples": c.tuples, "segments": c.segments,
                         "exported": c.exported, "branches": learner.branches(),
+                        "level_exponent": learner.composer.level_exponent,
                         "device": str(learner.device)}
     return RunLog(cfg.condition.name, controller, classical_only, costs, sources, versions,
                   node.counters.damage, learner.counters.updates if learner else 0,
