@@ -5,8 +5,10 @@ every hold, Section V). Their costs are made comparable by dividing by the level
 reference, lambda sum |r_k| (the cost of not tracking at all), raised to a power p. The cost of
 a fixed controller follows a power law in that level closely, with p from 1.2 to 1.55 on our
 plant by condition and controller (docs/learning.md, "Judging segments by a fitted level
-exponent"), so dividing by the level itself (p = 1) leaves segments 0.5-1.6 % apart by luck,
-as much as a good segment's gain early in a life.
+exponent"), so dividing by the level itself (p = 1) leaves segments 0.6-1.6 % apart by luck,
+as much as a good segment's gain early in a life. The fit is an option
+(``composer.level_rule: fit``); the default stays p = 1, because on the paper matrix the fit
+changed the outcome by less than a life's own spread (same page).
 
 ``LevelExponent`` fits p online from the rows, with the weights changing under it: the life
 is cut into blocks of one amplitude hold and the blocks into groups of ``group_blocks``; within a

@@ -114,8 +114,10 @@ class Learner:
         elif n == cc.segment_steps:
             self._fold_live()
             self._decide(self.composer.end_segment(*self._segment(n, theta=True)))
-        elif n % self._abort_every == 0 and self.composer.should_abort(*self._segment(n)):
-            self._decide(self.composer.abort_segment(*self._segment(n)))
+        elif n % self._abort_every == 0:
+            so_far = self._segment(n)
+            if self.composer.should_abort(*so_far):
+                self._decide(self.composer.abort_segment(*so_far))
 
     def _fold_live(self) -> None:
         """Add the rows run since the last fold, each with the live weights, to the segment's sum."""
