@@ -20,7 +20,7 @@ import argparse
 
 import numpy as np
 
-from crl2rt.cloud.difficulty import LevelExponent
+from crl2rt.cloud.difficulty import LevelExponent, RowLevel
 from crl2rt.config import load_config
 from crl2rt.edge import transition as tr
 from crl2rt.edge.node import EdgeNode
@@ -35,17 +35,14 @@ SEGMENT = 8000
 def costs_and_levels(condition: str, controller: str, steps: int, seed: int):
     cfg = load_config(condition=condition).replace(seed=seed)
     plant, node = Plant(cfg), EdgeNode(cfg, controller=controller, classical_only=True)
-    n_hist = 8 * (cfg.task.history + 1)  # the commands r_k follow the (o, a) pairs, as in the learner
-    commands = slice(tr.HEADER + n_hist, tr.HEADER + n_hist + 4)
-    scale = cfg.task.cost_scale * cfg.task.angle_scale_rad
-    fit = LevelExponent(round(cfg.reference.amplitude_hold_s / cfg.sim.dt), cfg.composer.level_fit_blocks)
+    row_level, fit = RowLevel(cfg), LevelExponent.for_config(cfg)  # as the learner reads rows
     cost, level = np.empty(steps), np.empty(steps)
     row = node.transition
     phi = plant.reset()
     node.reset(phi)
     for k in range(steps):
         action = node.step(k, phi, k * cfg.sim.dt)
-        cost[k], level[k] = row[tr.COST], scale * np.abs(row[commands]).sum()
+        cost[k], level[k] = row[tr.COST], row_level(row)
         fit.add(cost[k], level[k])
         phi = advance(plant, node, action, k)
     return cost, level, fit.value

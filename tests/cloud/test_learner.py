@@ -120,7 +120,7 @@ def _feed_costs(learner, costs, start=0):
     lay = learner.replay.layout
     for k, cost in enumerate(costs, start):
         row = _row(lay, k, cost, value=0.1)
-        row[learner._command_slice] = 1.0  # a steady reference level
+        row[learner.row_level.commands] = 1.0  # a steady reference level
         learner.observe(row)
 
 
@@ -178,8 +178,8 @@ def test_the_level_exponent_is_fitted_from_the_rows_and_given_to_the_composer(cf
         if k % 100 == 0:
             command = rng.uniform(0.5, 1.0)
         row = _row(lay, k, 0.0, value=0.1)
-        row[learner._command_slice] = command
-        level = learner._level_scale * 4 * command
+        row[learner.row_level.commands] = command
+        level = learner.row_level.scale * 4 * command
         row[tr.COST] = 0.1 * level ** 1.4
         learner.observe(row)
     assert learner.counters.segments == 3

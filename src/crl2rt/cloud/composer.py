@@ -89,15 +89,19 @@ class PolicyComposer:
         self.phase = 0  # g
         self.counts = dict.fromkeys(BRANCHES, 0)
 
+    def _per_level(self, level: float) -> float:
+        """1 / level^p: the factor that judges a statistic made at this level."""
+        return max(level, 1e-12) ** -self.level_exponent
+
     def _judged(self, stats: SegmentStats, level: float) -> SegmentStats:
-        f = max(level, 1e-12) ** -self.level_exponent
+        f = self._per_level(level)
         return SegmentStats(stats.q_mean * f, stats.slope * f, stats.spread * f)
 
     @property
     def best_q(self) -> float:
         """The best segment's Q-bar as judged now (divided by its level^p)."""
         q, level = self._best
-        return q * max(level, 1e-12) ** -self.level_exponent
+        return q * self._per_level(level)
 
     @property
     def prev(self) -> SegmentStats | None:
@@ -123,7 +127,7 @@ class PolicyComposer:
         if self.cfg.abort_margin <= 0.0 or self._prev is None or len(costs) == 0:
             return False
         margin = self.abort_margin(len(costs))
-        q = float(np.mean(costs)) / (1.0 - self.gamma) * max(level, 1e-12) ** -self.level_exponent
+        q = float(np.mean(costs)) / (1.0 - self.gamma) * self._per_level(level)
         return q > self.best_q * (1.0 + margin)
 
     def abort_segment(self, costs: np.ndarray, level: float = 1.0) -> Decision:

@@ -16,20 +16,44 @@ group, log block cost is regressed on log block level with the group's means rem
 fixed-effects fit), so that what changes slowly from group to group (learning, an adaptive
 controller's drift) does not enter p. Until ``MIN_GROUPS`` groups are in, p is 1; the fit is
 clipped to [0, ``P_MAX``] (an MRAC whose cost falls as the level rises gets p = 0: raw costs).
-Pure arithmetic on numbers in, one float out.
+Pure arithmetic on numbers in, one float out. ``RowLevel`` reads the level off a transition row.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from crl2rt.config import Config
+from crl2rt.control.state import PAIR
+from crl2rt.edge import transition as tr
+
 MIN_GROUPS = 2
 P_MAX = 3.0
 _TINY = 1e-12
 
 
+class RowLevel:
+    """The level of a transition row's reference, lambda sum |r_k| over its current commands."""
+
+    def __init__(self, cfg: Config) -> None:
+        start = tr.HEADER + PAIR * (cfg.task.history + 1)  # the commands follow the (o, a) pairs
+        self.commands = slice(start, start + tr.N_ACTIONS)
+        self.scale = cfg.task.cost_scale * cfg.task.angle_scale_rad  # the state holds r / scale
+
+    def __call__(self, row: np.ndarray) -> float:
+        return self.scale * np.abs(row[self.commands]).sum()
+
+
 class LevelExponent:
     """Online fixed-effects fit of p in block cost ~ block level^p."""
+
+    @classmethod
+    def for_config(cls, cfg: Config) -> LevelExponent:
+        """Blocks of one amplitude hold, groups of ``composer.level_fit_blocks``."""
+        hold_steps = max(1, round(cfg.reference.amplitude_hold_s / cfg.sim.dt))
+        return cls(hold_steps, cfg.composer.level_fit_blocks)
 
     def __init__(self, block_steps: int, group_blocks: int) -> None:
         if block_steps < 1 or group_blocks < 2:

@@ -27,7 +27,7 @@ from lion_pytorch import Lion
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from crl2rt.cloud.composer import PolicyComposer
-from crl2rt.cloud.difficulty import LevelExponent
+from crl2rt.cloud.difficulty import LevelExponent, RowLevel
 from crl2rt.cloud.networks import build_actor, build_critic, export_actor
 from crl2rt.cloud.replay import ReplayBuffer
 from crl2rt.config import Config
@@ -83,12 +83,8 @@ class Learner:
         self.segment_costs = np.zeros(cfg.composer.segment_steps)
         self.segment_levels = np.zeros(cfg.composer.segment_steps)
         self._abort_every = max(1, round(cfg.composer.abort_check_fraction * cfg.composer.segment_steps))
-        n_hist = 8 * (cfg.task.history + 1)  # the current commands r_k follow the (o, a) pairs
-        self._command_slice = slice(tr.HEADER + n_hist, tr.HEADER + n_hist + 4)
-        self._level_scale = cfg.task.cost_scale * cfg.task.angle_scale_rad
-        hold_steps = max(1, round(cfg.reference.amplitude_hold_s / cfg.sim.dt))
-        self.level_fit = (LevelExponent(hold_steps, cfg.composer.level_fit_blocks)
-                          if cfg.composer.level_rule == "fit" else None)
+        self.row_level = RowLevel(cfg)
+        self.level_fit = LevelExponent.for_config(cfg) if cfg.composer.level_rule == "fit" else None
         self.counters = LearnerCounters()
         self.version = 0
         self.last_losses = (float("nan"), float("nan"))
@@ -103,7 +99,7 @@ class Learner:
         n = c.segment_rows
         self.segment_costs[n] = cost = row[tr.COST]
         # the cost of not tracking at all, lambda sum |r_k|, from the commands in the state
-        self.segment_levels[n] = level = self._level_scale * np.abs(row[self._command_slice]).sum()
+        self.segment_levels[n] = level = self.row_level(row)
         if self.level_fit is not None:
             self.level_fit.add(cost, level)
         c.rows += 1
@@ -113,11 +109,12 @@ class Learner:
             c.segment_rows = n % cc.segment_steps
         elif n == cc.segment_steps:
             self._fold_live()
-            self._decide(self.composer.end_segment(*self._segment(n, theta=True)))
+            costs, level = self._segment(n)
+            self._decide(self.composer.end_segment(costs, self._theta(), self.ran_sum / n, level))
         elif n % self._abort_every == 0:
-            so_far = self._segment(n)
-            if self.composer.should_abort(*so_far):
-                self._decide(self.composer.abort_segment(*so_far))
+            costs, level = self._segment(n)
+            if self.composer.should_abort(costs, level):
+                self._decide(self.composer.abort_segment(costs, level))
 
     def _fold_live(self) -> None:
         """Add the rows run since the last fold, each with the live weights, to the segment's sum."""
@@ -125,15 +122,11 @@ class Learner:
             self.ran_sum += self.live_rows * self.live_theta
             self.live_rows = 0
 
-    def _segment(self, n: int, theta: bool = False) -> tuple:
-        """The composer's arguments for the segment's first n rows: their costs, [the end weights
-        and the mean of those run,] their mean level; p set from the fit first."""
+    def _segment(self, n: int) -> tuple[np.ndarray, float]:
+        """The segment's first n costs and their mean level, for the composer (p set first)."""
         if self.level_fit is not None:
             self.composer.level_exponent = self.level_fit.value
-        level = float(self.segment_levels[:n].mean())
-        if theta:
-            return self.segment_costs[:n], self._theta(), self.ran_sum / n, level
-        return self.segment_costs[:n], level
+        return self.segment_costs[:n], float(self.segment_levels[:n].mean())
 
     def _decide(self, decision) -> None:
         self._set_theta(decision.theta)
