@@ -1,6 +1,12 @@
 """Kill the cloud mid-run: the edge goes classical-only within 100 cycles and the plant keeps
 its clock; a cloud restarted from its periodic checkpoint re-handshakes, new weights arrive,
-and learning continues from where the checkpoint left it."""
+and learning continues from where the checkpoint left it.
+
+The control loop runs in the real-time layout where the OS allows it (as `crl2rt demo --rt`).
+Without it, the 2-core host can starve the edge for several milliseconds while the trainer
+restarts: the plant then runs open loop on the held action for that long, and ten or more such
+steps have pushed a wing past 90° (a CI run, 2026-12-16). Damage is still never allowed, except
+right after such a stall, which the plant reports with it."""
 
 from __future__ import annotations
 
@@ -11,6 +17,7 @@ import time
 
 import pytest
 
+from crl2rt.runtime import scheduling
 from crl2rt.runtime.demo import Role, free_ports
 
 pytest.importorskip("torch")
@@ -31,10 +38,11 @@ def test_killed_cloud_falls_back_then_resumes_from_its_checkpoint(tmp_path):
     ckpt = tmp_path / "learner.pt"
     sel = selectors.DefaultSelector()
     roles = []
+    layout = scheduling.rt_layout() if scheduling.can_realtime() else {}
 
     def start(name, argv):
-        r = Role(name, [*common, "--bind", a[name], "--report", str(tmp_path / f"{name}.json"), *argv],
-                 tmp_path)
+        r = Role(name, [*common, *layout.get(name, ()), "--bind", a[name],
+                        "--report", str(tmp_path / f"{name}.json"), *argv], tmp_path)
         sel.register(r.proc.stdout, selectors.EVENT_READ, r)
         roles.append(r)
         return r
@@ -76,4 +84,9 @@ def test_killed_cloud_falls_back_then_resumes_from_its_checkpoint(tmp_path):
     assert silences[0]["steps_since_heard"] <= 100  # classical-only within 100 control cycles
     assert edge_report["links"]["cloud"]["sessions"] == 1  # the restart was seen as one
     assert plant_report["steps"] == 40000 and plant_report["watchdog_zero"] == 0
-    assert edge_report["edge"]["counters"]["damage"] == 0
+    if layout:
+        assert plant_report["scheduling"]["policy"] == edge_report["scheduling"]["policy"] == "fifo"
+    # no damage but one the plant puts down to a stall of the host just before it
+    assert edge_report["edge"]["counters"]["damage"] == plant_report["resets"]
+    assert all(e["after_miss_burst"] for e in plant_report["reset_events"]), (
+        plant_report["reset_events"], edge_report["damage_events"])

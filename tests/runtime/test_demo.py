@@ -43,6 +43,8 @@ def test_realtime_pacing_runs_on_the_wall_clock(tmp_path):
     # 2000 steps at 2000 Hz take about a second of wall time, whatever the machine's speed
     assert 0.5 < 2000 / report["control_hz"] < 30
     assert report["missed_deadlines"] <= report["steps"]  # counted, not asserted: timing is noisy
+    assert report["longest_miss_run"] <= report["missed_deadlines"]
+    assert report["damage_after_stall"] <= report["damage_events"]
     for name, c in report["links"].items():
         assert c["sent"] == c["received"] + c["rejected"] + c["lost"], name
 

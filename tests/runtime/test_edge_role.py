@@ -76,3 +76,20 @@ def test_a_repeated_sensor_reading_gets_the_same_action_and_no_second_row():
         role._on_sensor(plant, memoryview(payload), 0.0, time.perf_counter_ns)
     assert role.rows["made"] == 3 and role.batched == 3
     assert list(role.batch["step"][:3]) == [0, 1, 2]
+
+
+def test_a_damage_event_is_reported_with_its_step_and_what_ran_before_it():
+    import time
+
+    from crl2rt.protocol import messages
+
+    role = _edge(max_age=0.0)
+    plant = role.peers.links["plant"]
+    for k in range(8):  # wing 1 at 3.5 rad (200°) at step 5: far past 90° off any reference
+        phi = (3.5, 0.0, 0.0, 0.0) if k == 5 else (0.0, 0.0, 0.0, 0.0)
+        role._on_sensor(plant, memoryview(messages.encode_sensor(k, k * 5e-4, phi)), 0.0,
+                        time.perf_counter_ns)
+    assert role.node.counters.damage == 1
+    [event] = role.report()["damage_events"]
+    assert event["step"] == 5 and event["version"] == 0 and not event["cloud_silent"]
+    assert event["source"] == 0 and event["actor_steps_of_last_400"] == 0  # no actor installed

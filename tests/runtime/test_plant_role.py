@@ -18,8 +18,9 @@ PLANT, EDGE = ("10.0.0.1", 9100), ("10.0.0.2", 9101)
 TICK_US = 20  # the manual clock advances this much on every reading
 
 
-def _run(steps: int, answer_after_us) -> tuple[PlantRole, list[np.ndarray]]:
-    """``answer_after_us(k)``: µs after SENSOR k the edge answers, or None for never."""
+def _run(steps: int, answer_after_us, reset_at=()) -> tuple[PlantRole, list[np.ndarray]]:
+    """``answer_after_us(k)``: µs after SENSOR k the edge answers, or None for never; the ACTIONs
+    for the steps in ``reset_at`` carry the reset flag (the edge saw damage)."""
     cfg = load_config(condition="load1-60hz")
     net = MemoryNetwork()
     plant_peers = Peers("plant", cfg.hash(), PLANT, {"edge": EDGE}, endpoint=net.endpoint(PLANT))
@@ -41,7 +42,8 @@ def _run(steps: int, answer_after_us) -> tuple[PlantRole, list[np.ndarray]]:
             due.remove((when, k))
             a = np.full(4, 0.01 * (k % 7))
             actions.append(a)
-            edge.send("plant", MsgType.ACTION, messages.encode_action(k, 1, 2, 0, a), t[0])
+            flags = messages.ACTION_RESET if k in reset_at else 0
+            edge.send("plant", MsgType.ACTION, messages.encode_action(k, 1, 2, 0, a, flags), t[0])
         return t[0]
 
     edge.say_hello(0.0)
@@ -69,3 +71,16 @@ def test_late_and_missing_actions_are_missed_deadlines_and_the_held_action_appli
             held = np.full(4, 0.01 * (k % 7))
         ref.step(held)
     np.testing.assert_allclose(role.plant.phi, ref.phi, atol=1e-12)
+
+
+def test_runs_of_missed_deadlines_are_counted_by_length_and_a_reset_after_one_names_it():
+    missing = {*range(20, 27), 40, 41, 60, *range(80, 91)}  # runs of 7, 2, 1 and 11 steps
+    role, _ = _run(320, lambda k: None if k in missing else 100, reset_at={95, 300})
+    report = role.report()
+    assert report["miss_runs"] == {"1": 1, "2": 1, "3-4": 0, "5-8": 1, "9-16": 1, "17+": 0}
+    assert report["longest_miss_run"] == 11
+    assert report["miss_bursts"] == [{"step": 20, "steps": 7}, {"step": 80, "steps": 11}]
+    # damage 5 steps after the 11-step run is put down to it; 209 steps after, to nothing
+    assert report["reset_events"] == [{"step": 95, "after_miss_burst": {"step": 80, "steps": 11}},
+                                      {"step": 300, "after_miss_burst": None}]
+    assert role.counters.resets == 2 and role.counters.missed_deadlines == len(missing)

@@ -41,7 +41,8 @@ def _realtime(seconds: float, condition: str, rt: bool, tmp: Path, progress) -> 
     return {"layout": "rt" if rt else "default", "steps": r["steps"], "control_hz": r["control_hz"],
             "missed_deadlines": r["missed_deadlines"],
             "missed_fraction": r["missed_deadlines"] / max(1, r["steps"]),
-            "overruns": r["overruns"], "hops_us": _hops(run_dir), "updates": r["updates"],
+            "overruns": r["overruns"], "longest_miss_run": r["longest_miss_run"],
+            "hops_us": _hops(run_dir), "updates": r["updates"],
             "weights_installed": r["weights_installed"], "edge_total_us": r["latency_us"]["total"]}
 
 

@@ -109,7 +109,8 @@ def cmd_bench_wire(args: argparse.Namespace) -> int:
         print(f"realtime, {rt['layout']} layout: {rt['steps']} steps in {report['realtime_seconds']:g} s "
               f"at {rt['control_hz']:,.0f} Hz; missed deadlines {rt['missed_deadlines']} "
               f"({100 * rt['missed_fraction']:.3f} %, target <= {100 * t['realtime_missed_fraction']:g} %), "
-              f"overruns {rt['overruns']}, learner updates {rt['updates']}")
+              f"overruns {rt['overruns']}, longest run of missed deadlines {rt['longest_miss_run']} "
+              f"steps, learner updates {rt['updates']}")
     if len(report["realtime"]) == 1:
         print("  (the rt layout needs SCHED_FIFO: root or CAP_SYS_NICE)")
     return 0

@@ -97,7 +97,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if report["pacing"] == "realtime":
         print(f"deadlines: {report['missed_deadlines']} missed of {report['steps']} "
               f"({100 * report['missed_deadlines'] / max(1, report['steps']):.3f} %), "
-              f"{report['overruns']} overruns")
+              f"{report['overruns']} overruns, longest run of missed deadlines "
+              f"{report['longest_miss_run']} steps (the plant open loop on the held action)")
+        if report["damage_after_stall"]:
+            print(f"  {report['damage_after_stall']} of the damage events came within 100 steps of "
+                  f"such a run of 5 or more: the host starved the loop (try --rt)")
     by = report["cost_by_source"]
     print(f"cost: last quarter {report['cost_last_quarter']:.5f}; classical steps "
           f"{by['classical']:.5f}, actor steps " + (f"{by['actor']:.5f}" if by["actor"] else "none"))

@@ -9,7 +9,8 @@ node's telemetry. The cloud (which heartbeats every 10 ms) silent for ``cloud_ti
 (40 ms, 80 control cycles, after it was first heard), or the installed weights older than
 ``weights_max_age_s`` (10 s) with no newer version in: classical only, said in the status and
 counted by reason, until the cloud is heard again and fresh weights are installed. The plant
-needs no cloud to be controlled.
+needs no cloud to be controlled. Each damage event is reported with its step, the weight
+version, the source of that step and how many of the steps before it the actor had.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE, MsgType
 from crl2rt.runtime.peers import Peers
 
 MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
+MAX_EVENTS = 100
+RECENT = 400  # control steps before a damage event whose sources are counted in its record
 
 
 class EdgeRole:
@@ -60,6 +63,7 @@ class EdgeRole:
         self._installs_seen = 0
         self._installed_at = -math.inf
         self.cloud_events: list[dict] = []
+        self.damage_events: list[dict] = []  # the first MAX_EVENTS, to see what led to each
         self._heard_step = 0
         n = log_steps
         self.log_cost, self.log_source = np.zeros(n, np.float32), np.zeros(n, np.int8)
@@ -101,6 +105,8 @@ class EdgeRole:
         t4 = clock_ns()
         if fresh:  # a repeated SENSOR gets the last ACTION again, and no second row
             self._reset_pending = damage
+            if damage and len(self.damage_events) < MAX_EVENTS:
+                self._record_damage(step, row)
             self.rows["made"] += 1
             messages.pack_row(row, self.layout, self.batch[self.batched])
             self.batched += 1
@@ -119,6 +125,15 @@ class EdgeRole:
         tel.record(st["total"], (t4 - t0) * 1e-9)
         if t4 - t0 > self._interval_max_ns:
             self._interval_max_ns = t4 - t0
+
+    def _record_damage(self, step: int, row: np.ndarray) -> None:
+        n = self.logged
+        recent = self.log_source[max(0, n - RECENT) : n]
+        self.damage_events.append({
+            "step": step, "control_step": self.node.counters.steps, "version": self.node.version,
+            "source": int(row[tr.SOURCE]), "cloud_silent": self.cloud_silent,
+            f"actor_steps_of_last_{RECENT}": int((recent == tr.SOURCE_ACTOR).sum()),
+            "shielded_so_far": self.node.counters.shielded})
 
     def _flush(self, now: float) -> None:
         if self.batched and "cloud" in self.peers.links and self.peers.links["cloud"].ready:
@@ -217,6 +232,7 @@ class EdgeRole:
     def report(self) -> dict:
         tel = self.node.telemetry
         return {**self.status(), "edge": self.node.report(), "cloud_events": self.cloud_events,
+                "damage_events": self.damage_events,
                 "total_histogram": tel.histogram(tel.index["total"]),
                 "transitions_sent": self.transitions_sent, "rows": dict(self.rows),
                 "weights": {"superseded": self.reassembler.superseded,

@@ -7,7 +7,10 @@ step k; the plant integrates step k as soon as it does (the physics is the same,
 integration leaves the critical path) and sends SENSOR k+1 on the tick. An ACTION not in by
 then is a missed deadline: the plant integrates with the held action (zero-order hold), or zero
 torque (the safe action) if the edge has been silent for ``watchdog_s``. A tick that starts
-more than a period late is an overrun.
+more than a period late is an overrun. Runs of consecutive missed deadlines (the plant open
+loop for that long) are counted by length, and those of ``BURST_STEPS`` or more are logged
+with their first step; a reset (damage) within ``STALL_WINDOW`` steps of the end of one is
+reported with it. A host that starves the edge shows up here, not as a mystery.
 A damage event (|E| > 90°) is the edge's to detect: its ACTION then carries the reset flag and
 the plant restarts from rest for the next step (a new single life).
 """
@@ -16,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,6 +41,15 @@ class PlantCounters:
     overruns: int = 0
     watchdog_zero: int = 0
     resets: int = 0
+    # runs of consecutive missed deadlines by length: 1, 2, 3-4, 5-8, 9-16, 17+
+    miss_runs: list[int] = field(default_factory=lambda: [0] * len(RUN_BINS))
+    longest_miss_run: int = 0
+
+
+RUN_BINS = ("1", "2", "3-4", "5-8", "9-16", "17+")
+BURST_STEPS = 5  # a run of missed deadlines this long is logged with its step
+MAX_EVENTS = 100
+STALL_WINDOW = 100  # steps after a burst in which a reset is put down to it
 
 
 class PlantRole:
@@ -52,6 +64,10 @@ class PlantRole:
         self.resend_s, self.watchdog_s = resend_s, watchdog_s
         self.spin_s = spin_s  # realtime: spin (not sleep) this long before each tick
         self.counters = PlantCounters()
+        self._miss_run, self._miss_start = 0, 0  # consecutive missed deadlines, the first's step
+        self.miss_bursts: list[dict] = []  # the first MAX_EVENTS runs of BURST_STEPS or more
+        self._last_burst: dict | None = None
+        self.reset_events: list[dict] = []  # the first MAX_EVENTS resets, with the run before
         self.k = 0
         self.action = np.zeros(4)
         self._action_step = -1  # the step the held action was computed for
@@ -71,6 +87,8 @@ class PlantRole:
             self._reset_next = False
             self.plant.reset()
             self.counters.resets += 1
+            if len(self.reset_events) < MAX_EVENTS:
+                self.reset_events.append({"step": self.k, "after_miss_burst": self._recent_burst()})
             self.k += 1
             self.counters.steps += 1
             return
@@ -102,6 +120,25 @@ class PlantRole:
             self._action_step = step
             got = True
         return got
+
+    def _end_miss_run(self) -> None:
+        n, c = self._miss_run, self.counters
+        self._miss_run = 0
+        c.miss_runs[min(max(n - 1, 0).bit_length(), len(RUN_BINS) - 1)] += 1
+        c.longest_miss_run = max(c.longest_miss_run, n)
+        if n >= BURST_STEPS:
+            self._last_burst = {"step": self._miss_start, "steps": n}
+            if len(self.miss_bursts) < MAX_EVENTS:
+                self.miss_bursts.append(self._last_burst)
+
+    def _recent_burst(self) -> dict | None:
+        """The run of BURST_STEPS or more missed deadlines that ended in the last STALL_WINDOW steps."""
+        if self._miss_run >= BURST_STEPS:
+            return {"step": self._miss_start, "steps": self._miss_run}
+        last = self._last_burst
+        if last and self.k - (last["step"] + last["steps"]) <= STALL_WINDOW:
+            return last
+        return None
 
     @property
     def done(self) -> bool:
@@ -150,10 +187,15 @@ class PlantRole:
                     continue
                 if not integrated:  # no ACTION for step k: the held action, or zero if silent
                     self.counters.missed_deadlines += 1
+                    if not self._miss_run:
+                        self._miss_start = self.k
+                    self._miss_run += 1
                     if now - peers.links["edge"].last_heard > self.watchdog_s:
                         self.action[:] = 0.0
                         self.counters.watchdog_zero += 1
                     self._integrate()
+                elif self._miss_run:
+                    self._end_miss_run()
                 self._send_sensor(clock())
                 integrated = False
                 next_tick += period
@@ -163,6 +205,8 @@ class PlantRole:
             if on_status is not None and now - last_status >= 1.0:
                 last_status = now
                 on_status(self.report())
+        if self._miss_run:
+            self._end_miss_run()
         self._t_end = clock()
         peers.bye(self._t_end)
 
@@ -176,4 +220,7 @@ class PlantRole:
                 "resends": c.resends, "bad_actions": c.bad_actions,
                 "stale_actions": c.stale_actions, "missed_deadlines": c.missed_deadlines,
                 "overruns": c.overruns, "watchdog_zero": c.watchdog_zero, "resets": c.resets,
+                "miss_runs": dict(zip(RUN_BINS, c.miss_runs, strict=True)),
+                "longest_miss_run": c.longest_miss_run,
+                "miss_bursts": self.miss_bursts, "reset_events": self.reset_events,
                 **self.peers.counters()}
