@@ -121,6 +121,8 @@ def test_bench_trainer_json(capsys):
     row = report["devices"][0]
     assert row["device"] == "cpu" and row["updates_per_s"] > 0
     assert row["updates_per_control_step"] == pytest.approx(row["updates_per_s"] / 2000)
+    assert row["vs_library_lion"] == pytest.approx(row["update_median_ms"]
+                                                   / row["library_lion_median_ms"])
 
 
 def test_experiment_and_soak_refuse_bad_arguments(capsys):

@@ -3,7 +3,9 @@
 Fills the replay buffer with transition rows from a classical-only run of the real plant,
 then times ``Learner.update`` (one critic and one actor step) on each device asked for. The
 ratio reported is against the control loop: updates per control step the trainer sustains
-at 2000 Hz (1.0 = one update per step, the runner's default update-to-data ratio).
+at 2000 Hz (1.0 = one update per step, the runner's default update-to-data ratio); the
+baseline, timed in alternation with it, is the same update stepped by lion-pytorch's
+per-parameter Lion instead of ``cloud/lion.py``'s foreach one.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ def transition_rows(cfg, n: int, step_times: np.ndarray | None = None) -> np.nda
 
 def bench_device(cfg, device: str, rows: np.ndarray, updates: int) -> dict[str, Any]:
     import torch
+    from lion_pytorch import Lion
 
     from crl2rt.cloud.learner import Learner
 
@@ -49,19 +52,28 @@ def bench_device(cfg, device: str, rows: np.ndarray, updates: int) -> dict[str, 
     for _ in range(10):  # warm-up (CUDA context, allocator)
         learner.update()
     sync = torch.cuda.synchronize if learner.device.type == "cuda" else (lambda: None)
-    times = np.empty(updates)
+    ours = (learner.actor_opt, learner.critic_opt)
+    library = tuple(Lion(o.param_groups[0]["params"], lr=o.defaults["lr"], betas=o.defaults["betas"],
+                         weight_decay=o.defaults["weight_decay"]) for o in ours)
+    times, baseline = np.empty(updates), np.empty(updates)
     sync()
-    for i in range(updates):
-        t0 = time.perf_counter()
-        learner.update()
-        sync()
-        times[i] = time.perf_counter() - t0
+    for i in range(updates):  # alternating, so that both see the same machine
+        for opts, out in ((ours, times), (library, baseline)):
+            learner.actor_opt, learner.critic_opt = opts
+            t0 = time.perf_counter()
+            learner.update()
+            sync()
+            out[i] = time.perf_counter() - t0
+    learner.actor_opt, learner.critic_opt = ours
     control_hz = 1.0 / cfg.sim.dt
     return {"device": str(learner.device), "updates": updates,
             "update_median_ms": float(np.median(times) * 1e3),
             "update_p99_ms": float(np.percentile(times, 99) * 1e3),
             "updates_per_s": float(1.0 / np.median(times)),
             "updates_per_control_step": float(1.0 / np.median(times) / control_hz),
+            # the same update with lion-pytorch's per-parameter Lion (cloud/lion.py)
+            "library_lion_median_ms": float(np.median(baseline) * 1e3),
+            "vs_library_lion": float(np.median(times) / np.median(baseline)),
             "torch_threads": torch.get_num_threads()}
 
 

@@ -83,10 +83,14 @@ def cmd_bench_trainer(args: argparse.Namespace) -> int:
         return 0
     print(f"Learner updates (critic batch {report['critic_batch']}, critic "
           f"{report['critic_hidden']}; actor batch {report['actor_batch']})")
-    print(f"{'device':<8} {'median ms':>9} {'p99 ms':>8} {'updates/s':>10} {'per 2 kHz step':>14}")
+    print(f"{'device':<8} {'median ms':>9} {'p99 ms':>8} {'updates/s':>10} {'per 2 kHz step':>14} "
+          f"{'library Lion ms':>15} {'ratio':>6}")
     for r in report["devices"]:
         print(f"{r['device']:<8} {r['update_median_ms']:9.2f} {r['update_p99_ms']:8.2f} "
-              f"{r['updates_per_s']:10.0f} {r['updates_per_control_step']:14.3f}")
+              f"{r['updates_per_s']:10.0f} {r['updates_per_control_step']:14.3f} "
+              f"{r['library_lion_median_ms']:15.2f} {r['vs_library_lion']:6.3f}")
+    print("(library Lion: the same update with lion-pytorch's per-parameter Lion, timed in "
+          "alternation; ratio = ours / it)")
     return 0
 
 

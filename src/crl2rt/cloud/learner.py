@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from lion_pytorch import Lion
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from crl2rt.cloud.composer import PolicyComposer
 from crl2rt.cloud.difficulty import LevelExponent, RowLevel
+from crl2rt.cloud.lion import ForeachLion
 from crl2rt.cloud.networks import build_actor, build_critic, export_actor
 from crl2rt.cloud.replay import ReplayBuffer
 from crl2rt.config import Config
@@ -67,10 +67,10 @@ class Learner:
         torch.manual_seed(self.seed)
         self.actor = build_actor(cfg).to(self.device)
         self.critic = build_critic(cfg).to(self.device)
-        self.actor_opt = Lion(self.actor.parameters(), lr=lc.actor_lr, betas=tuple(lc.lion_betas),
-                              weight_decay=lc.weight_decay)
-        self.critic_opt = Lion(self.critic.parameters(), lr=lc.critic_lr,
-                               betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
+        self.actor_opt = ForeachLion(self.actor.parameters(), lr=lc.actor_lr,
+                                     betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
+        self.critic_opt = ForeachLion(self.critic.parameters(), lr=lc.critic_lr,
+                                      betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
         self.replay = ReplayBuffer(lc.replay_size, cfg.task.state_dim, self.device, self.seed)
         self.gamma = lc.gamma
         self.composer = PolicyComposer(cfg.composer, lc.gamma, self.seed)
