@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from crl2rt.config import condition_names, load_config, schema_rows
 from crl2rt.errors import ConfigError
@@ -56,6 +57,16 @@ def test_non_positive_definite_mass_matrix_is_refused():
 def test_bool_is_not_accepted_as_number():
     with pytest.raises(ConfigError, match="expected a number"):
         load_config(overrides={"plant.motor.const_motor": True})
+
+
+def test_an_exponent_without_a_dot_is_a_number_and_other_strings_are_not():
+    # YAML 1.1 (PyYAML) reads 6e-6 as the string "6e-6": `--set learner.actor_lr=6e-6` and a
+    # config file with `actor_lr: 6e-6` must still mean the number
+    cfg = load_config(overrides={"learner.actor_lr": yaml.safe_load("6e-6")})
+    assert cfg.learner.actor_lr == 6e-6
+    for bad in ("6e", "e-6", "six", "1e-6x"):
+        with pytest.raises(ConfigError, match="expected a number"):
+            load_config(overrides={"learner.actor_lr": bad})
 
 
 def test_hash_is_stable_and_changes_with_any_value():

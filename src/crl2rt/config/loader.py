@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from importlib import resources
@@ -123,6 +124,9 @@ def _check_value(key: str, value: Any, hint: Any, meta: Any) -> Any:
     return _check_scalar(key, value, hint, meta)
 
 
+_EXPONENT_ONLY = re.compile(r"[-+]?[0-9]+[eE][-+]?[0-9]+")
+
+
 def _check_scalar(key: str, value: Any, kind: type, meta: Any) -> Any:
     if kind is bool:
         if not isinstance(value, bool):
@@ -138,6 +142,8 @@ def _check_scalar(key: str, value: Any, kind: type, meta: Any) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(key, value, "expected an integer")
     elif kind is float:
+        if isinstance(value, str) and _EXPONENT_ONLY.fullmatch(value):
+            value = float(value)  # YAML 1.1 reads 6e-6 (no dot) as a string; it is a number
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(key, value, "expected a number")
         value = float(value)
