@@ -34,7 +34,7 @@ def test_vectors_encode_byte_for_byte():
                        messages.encode_transitions(rows)) == _vec("transitions_dim2")
     assert wire.encode(wire.MsgType.WEIGHTS_CHUNK, 1, 3.0,
                        chunks.split(b"CRLW-demo-blob", 4, 8)[1]) == _vec("weights_chunk")
-    hello = {"protocol": 1, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
+    hello = {"protocol": 2, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
              "session": 1234567890123}
     assert wire.encode(wire.MsgType.HELLO, 1, 0.0, messages.encode_cold(hello)) == _vec("hello")
 

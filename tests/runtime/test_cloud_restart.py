@@ -23,6 +23,14 @@ from crl2rt.runtime.demo import Role, free_ports
 pytest.importorskip("torch")
 
 
+def _pump_until(sel, done, what, seconds=120.0):
+    """Pump until ``done()``; a clear failure, not a hung suite, if it never comes."""
+    deadline = time.monotonic() + seconds
+    while not done():
+        assert time.monotonic() < deadline, f"no {what} within {seconds:g} s"
+        _pump(sel, 0.2)
+
+
 def _pump(sel, seconds):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -51,14 +59,12 @@ def test_killed_cloud_falls_back_then_resumes_from_its_checkpoint(tmp_path):
     try:
         cloud = start("cloud", cloud_args)
         _pump(sel, 0.1)
-        while not cloud.status:
-            _pump(sel, 0.2)
+        _pump_until(sel, lambda: cloud.status, "status from the cloud")
         edge = start("edge", ["--plant", a["plant"], "--cloud", a["cloud"]])
-        while not edge.status.get("cloud_ready"):
-            _pump(sel, 0.2)
+        _pump_until(sel, lambda: edge.status.get("cloud_ready"), "cloud handshake")
         plant = start("plant", ["--edge", a["edge"], "--pacing", "realtime", "--steps", "40000"])
-        while edge.status.get("weight_version", 0) < 2 or not ckpt.exists():
-            _pump(sel, 0.2)
+        _pump_until(sel, lambda: edge.status.get("weight_version", 0) >= 2 and ckpt.exists(),
+                    "second weight version and checkpoint (is the host too busy to train?)")
         cloud.proc.send_signal(signal.SIGKILL)
         cloud.proc.wait()
         _pump(sel, 2.5)
@@ -67,11 +73,9 @@ def test_killed_cloud_falls_back_then_resumes_from_its_checkpoint(tmp_path):
         sel.unregister(cloud.proc.stdout)
         roles.remove(cloud)
         cloud = start("cloud", [*cloud_args, "--resume", str(ckpt)])
-        deadline = time.monotonic() + 60
-        while not (edge.status.get("mode") == "interleaved"
-                   and edge.status.get("weight_version", 0) > version_before):
-            assert time.monotonic() < deadline, edge.status
-            _pump(sel, 0.2)
+        _pump_until(sel, lambda: (edge.status.get("mode") == "interleaved"
+                                  and edge.status.get("weight_version", 0) > version_before),
+                    "new weights from the restarted cloud", 60)
         plant.proc.wait(60)
     finally:
         for r in reversed(roles):

@@ -93,3 +93,29 @@ def test_a_damage_event_is_reported_with_its_step_and_what_ran_before_it():
     [event] = role.report()["damage_events"]
     assert event["step"] == 5 and event["version"] == 0 and not event["cloud_silent"]
     assert event["source"] == 0 and event["actor_steps_of_last_400"] == 0  # no actor installed
+
+
+def test_until_the_plant_resets_the_edge_asks_again_and_counts_the_damage_once():
+    import time
+
+    from crl2rt.protocol import messages
+
+    role = _edge(max_age=0.0)
+    plant = role.peers.links["plant"]
+    sent = []
+    role.peers.send = lambda to, kind, payload, now: sent.append(messages.decode_action(payload))
+    dt = 5e-4
+    far = (3.5, 0.0, 0.0, 0.0)  # 200°: damage against any reference
+    # readings 0-4 of the first life; 5-7 damaged (the plant did not get the request in time);
+    # 8 is the new life's first reading (life time 0.0)
+    readings = [(k, k * dt, (0.0,) * 4) for k in range(5)] + [(k, k * dt, far) for k in (5, 6, 7)]
+    readings.append((8, 0.0, (0.0,) * 4))
+    for k, life_time, phi in readings:
+        role._on_sensor(plant, memoryview(messages.encode_sensor(k, life_time, phi)), 0.0,
+                        time.perf_counter_ns)
+    flags = [a[4] for a in sent]
+    assert flags == [0] * 5 + [messages.ACTION_RESET] * 3 + [0]
+    assert all(a[5] == (0.0,) * 4 for a in sent[6:8])  # the repeated requests carry no torque
+    assert role.node.counters.damage == 1 and len(role.damage_events) == 1
+    assert role.rows["made"] == 7  # readings 0-5 and 8: none for the two awaiting the reset
+    assert role.report()["lives"] == {"started": 2, "reset_asked_again": 2}

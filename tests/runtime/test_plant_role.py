@@ -18,9 +18,10 @@ PLANT, EDGE = ("10.0.0.1", 9100), ("10.0.0.2", 9101)
 TICK_US = 20  # the manual clock advances this much on every reading
 
 
-def _run(steps: int, answer_after_us, reset_at=()) -> tuple[PlantRole, list[np.ndarray]]:
+def _run(steps: int, answer_after_us, reset_at=(), seen=None) -> tuple[PlantRole, list[np.ndarray]]:
     """``answer_after_us(k)``: µs after SENSOR k the edge answers, or None for never; the ACTIONs
-    for the steps in ``reset_at`` carry the reset flag (the edge saw damage)."""
+    for the steps in ``reset_at`` carry the reset flag (the edge saw damage); ``seen`` gets
+    (step, life time) of every SENSOR."""
     cfg = load_config(condition="load1-60hz")
     net = MemoryNetwork()
     plant_peers = Peers("plant", cfg.hash(), PLANT, {"edge": EDGE}, endpoint=net.endpoint(PLANT))
@@ -34,7 +35,9 @@ def _run(steps: int, answer_after_us, reset_at=()) -> tuple[PlantRole, list[np.n
         t[0] += TICK_US * 1e-6
         for _link, header, payload in edge.poll(t[0]):
             if header.msg_type == MsgType.SENSOR:
-                k = messages.decode_sensor(payload)[0]
+                k, life_time, _ = messages.decode_sensor(payload)
+                if seen is not None:
+                    seen.append((k, life_time))
                 delay = answer_after_us(k)
                 if delay is not None:
                     due.append((t[0] + delay * 1e-6, k))
@@ -84,3 +87,16 @@ def test_runs_of_missed_deadlines_are_counted_by_length_and_a_reset_after_one_na
     assert report["reset_events"] == [{"step": 95, "after_miss_burst": {"step": 80, "steps": 11}},
                                       {"step": 300, "after_miss_burst": None}]
     assert role.counters.resets == 2 and role.counters.missed_deadlines == len(missing)
+
+
+def test_a_late_reset_request_of_this_life_resets_the_plant_and_the_next_life_starts_at_zero():
+    seen = []
+    # step 30's request comes late: after its tick, and after step 31's ACTION, so the plant
+    # integrates 30 and 31 and resets on the step after (32); step 60's comes on time
+    role, _ = _run(100, lambda k: 700 if k == 30 else 100, reset_at={30, 60}, seen=seen)
+    assert role.counters.resets == 2 and role.counters.stale_actions == 1
+    assert [e["step"] for e in role.reset_events] == [32, 60]
+    life = dict(seen)
+    assert life[0] == 0.0 and life[32] == 32 * 5e-4
+    assert life[33] == 0.0 and life[34] == 5e-4  # the new life's first and second readings
+    assert life[61] == 0.0 and life[99] == 38 * 5e-4

@@ -2,7 +2,7 @@
 
 Hot (every step, fixed size, checked exactly):
 
-    SENSOR        <Q d 4d           step, sim time (s), flap angles phi_1..4 (rad)       48 B
+    SENSOR        <Q d 4d           step, life time (s), flap angles phi_1..4 (rad)      48 B
     ACTION        <Q I B B H 4d     step, weight version, mode, source, flags, a_1..4    48 B
     TRANSITIONS   <H H, rows        count, state_dim, then ``count`` rows of
                   <Q I B B f, (state_dim + 4)f   step, version, source, damage, cost,
@@ -45,8 +45,8 @@ def _exact(payload: memoryview | bytes, size: int, what: str) -> None:
         raise ProtocolError("decode", f"{what} payload is {len(payload)} bytes, expected {size}")
 
 
-def encode_sensor(step: int, sim_time: float, phi) -> bytes:
-    return SENSOR.pack(step, sim_time, phi[0], phi[1], phi[2], phi[3])
+def encode_sensor(step: int, life_time: float, phi) -> bytes:
+    return SENSOR.pack(step, life_time, phi[0], phi[1], phi[2], phi[3])
 
 
 def decode_sensor(payload) -> tuple[int, float, tuple[float, float, float, float]]:

@@ -28,7 +28,7 @@ import zlib
 from crl2rt.errors import ProtocolError
 
 MAGIC = b"CRL2"
-VERSION = 1
+VERSION = 2  # 2: SENSOR carries the time since the life began (1: since the run began)
 HEADER = struct.Struct("<4sBBHQdII")
 HEADER_SIZE = HEADER.size  # 32
 TAG_SIZE = 16

@@ -22,6 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from crl2rt.config import Config
+from crl2rt.edge import lives
 from crl2rt.edge import transition as tr
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
@@ -32,6 +33,7 @@ from crl2rt.runtime.peers import Peers
 
 MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
 MAX_EVENTS = 100
+_ZERO = np.zeros(4)  # the action sent with a repeated reset request (the plant resets instead)
 RECENT = 400  # control steps before a damage event whose sources are counted in its record
 
 
@@ -53,8 +55,7 @@ class EdgeRole:
         self.reassembler = chunks.Reassembler()
         self.heartbeat_s, self.cloud_timeout_s = heartbeat_s, cloud_timeout_s
         self.phi = np.zeros(4)
-        self._reset_pending = False
-        self._started = False
+        self.lives = lives.Lives()
         self.cloud_silent = False
         self.cloud_silent_events = 0
         self.weights_max_age_s = weights_max_age_s
@@ -82,16 +83,21 @@ class EdgeRole:
         tel, st = self.node.telemetry, self._st
         t0 = clock_ns()
         try:
-            step, _sim_time, phi = messages.decode_sensor(payload)
+            step, life_time, phi = messages.decode_sensor(payload)
         except ProtocolError as exc:
             link.rx.reject(exc.reason)
             return
         self.phi[:] = phi
-        if not self._started or self._reset_pending:
-            self.node.reset(self.phi, step)  # a (new) life starts at this reading
-            self._started, self._reset_pending = True, False
-        t1 = clock_ns()
         node = self.node
+        verdict = self.lives.reading(step, life_time)
+        if verdict == lives.AWAIT:  # damage, and the plant has not reset yet: ask again
+            self.peers.send("plant", MsgType.ACTION, messages.encode_action(
+                step, node.version, MODE_CODES[node.mode], tr.SOURCE_FALLBACK, _ZERO,
+                messages.ACTION_RESET), now)
+            return
+        if verdict == lives.START:
+            node.reset(self.phi, step)  # a (new) life starts at this reading
+        t1 = clock_ns()
         steps_before = node.counters.steps
         action = node.step(step, self.phi, now)
         fresh = node.counters.steps != steps_before  # not a repeated or reordered reading
@@ -104,9 +110,10 @@ class EdgeRole:
         self.peers.send("plant", MsgType.ACTION, data, now)
         t4 = clock_ns()
         if fresh:  # a repeated SENSOR gets the last ACTION again, and no second row
-            self._reset_pending = damage
-            if damage and len(self.damage_events) < MAX_EVENTS:
-                self._record_damage(step, row)
+            if damage:
+                self.lives.damaged()
+                if len(self.damage_events) < MAX_EVENTS:
+                    self._record_damage(step, row)
             self.rows["made"] += 1
             messages.pack_row(row, self.layout, self.batch[self.batched])
             self.batched += 1
@@ -233,6 +240,7 @@ class EdgeRole:
         tel = self.node.telemetry
         return {**self.status(), "edge": self.node.report(), "cloud_events": self.cloud_events,
                 "damage_events": self.damage_events,
+                "lives": {"started": self.lives.lives, "reset_asked_again": self.lives.awaited},
                 "total_histogram": tel.histogram(tel.index["total"]),
                 "transitions_sent": self.transitions_sent, "rows": dict(self.rows),
                 "weights": {"superseded": self.reassembler.superseded,

@@ -12,7 +12,10 @@ loop for that long) are counted by length, and those of ``BURST_STEPS`` or more 
 with their first step; a reset (damage) within ``STALL_WINDOW`` steps of the end of one is
 reported with it. A host that starves the edge shows up here, not as a mystery.
 A damage event (|E| > 90°) is the edge's to detect: its ACTION then carries the reset flag and
-the plant restarts from rest for the next step (a new single life).
+the plant restarts from rest for the next step (a new single life). Each SENSOR carries the
+time since the life began (0.0 on a life's first reading), which is how the edge knows the
+reset happened; a reset flag on a late ACTION is honoured too (unless it is from before the
+last reset), and the edge repeats the request until it sees the new life (edge/lives.py).
 """
 
 from __future__ import annotations
@@ -72,14 +75,15 @@ class PlantRole:
         self.action = np.zeros(4)
         self._action_step = -1  # the step the held action was computed for
         self._reset_next = False
+        self._life_start = 0  # the step the current life began at
         self._t_start: float | None = None
         self._t_end: float | None = None
         self._last_sent = -math.inf
 
     def _send_sensor(self, now: float) -> None:
         phi = self.plant.phi
-        self.peers.send("edge", MsgType.SENSOR,
-                        messages.encode_sensor(self.k, self.k * self.cfg.sim.dt, phi), now)
+        life_time = (self.k - self._life_start) * self.cfg.sim.dt
+        self.peers.send("edge", MsgType.SENSOR, messages.encode_sensor(self.k, life_time, phi), now)
         self._last_sent = now
 
     def _integrate(self) -> None:
@@ -91,6 +95,7 @@ class PlantRole:
                 self.reset_events.append({"step": self.k, "after_miss_burst": self._recent_burst()})
             self.k += 1
             self.counters.steps += 1
+            self._life_start = self.k
             return
         try:
             self.plant.step(self.action)
@@ -114,9 +119,11 @@ class PlantRole:
                 continue
             if step != self.k:  # a re-sent or late ACTION for a step already taken
                 self.counters.stale_actions += 1
+                if flags & messages.ACTION_RESET and self._life_start <= step < self.k:
+                    self._reset_next = True  # damage in this life: reset at the next step
                 continue
             self.action[:] = action
-            self._reset_next = bool(flags & messages.ACTION_RESET)
+            self._reset_next = self._reset_next or bool(flags & messages.ACTION_RESET)
             self._action_step = step
             got = True
         return got

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from crl2rt.config import Config
+from crl2rt.edge import lives
 from crl2rt.edge import transition as tr
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
@@ -96,7 +97,9 @@ class WireSim:
         self.due, self.since_publish, self.edge_version = 0.0, 0, 0
         self.parts: list[bytes] = []
         self.part_version, self.last_resend = 0, -np.inf
-        self.reset_pending = False
+        self.lives = lives.Lives()
+        self.life_start = 0  # the plant's: the step its current life began at
+        self.reset_owed = False  # the plant's: a late ACTION of this life asked for a reset
         self.last_action = (-1, b"")  # the edge's last ACTION (step, payload), re-sent on a repeat
         self.applied: tuple[int, np.ndarray, bool] | None = None  # the plant's newest ACTION in
 
@@ -105,13 +108,18 @@ class WireSim:
         node = self.node
         for _t, payload in self.sensor.recv(now):
             try:
-                j, _sim_t, reading = messages.decode_sensor(payload)
+                j, life_time, reading = messages.decode_sensor(payload)
             except ProtocolError as exc:
                 self.sensor.rx.reject(exc.reason)
                 continue
-            if self.reset_pending:
+            verdict = self.lives.reading(j, life_time)
+            if verdict == lives.AWAIT:  # damage, and the plant has not reset yet: ask again
+                self.action.send(MsgType.ACTION, messages.encode_action(
+                    j, node.version, MODE_CODES[node.mode], tr.SOURCE_FALLBACK, np.zeros(4),
+                    messages.ACTION_RESET), now)
+                continue
+            if verdict == lives.START:
                 node.reset(np.asarray(reading), j)
-                self.reset_pending = False
             before = node.counters.steps
             act = node.step(j, np.asarray(reading), now)
             if node.counters.steps == before:  # a repeated reading: the same ACTION again
@@ -120,7 +128,8 @@ class WireSim:
                 continue
             row = node.transition
             damage = bool(row[tr.DAMAGE])
-            self.reset_pending = damage
+            if damage:
+                self.lives.damaged()
             data = messages.encode_action(j, node.version, MODE_CODES[node.mode], int(row[tr.SOURCE]),
                                           act, messages.ACTION_RESET if damage else 0)
             self.last_action = (j, data)
@@ -156,6 +165,8 @@ class WireSim:
                 continue
             if j == k:
                 self.applied = (j, np.asarray(a), bool(flags & messages.ACTION_RESET))
+            elif flags & messages.ACTION_RESET and self.life_start <= j < k:
+                self.reset_owed = True  # late, but damage in this life: reset at the next step
         return self.applied is not None and self.applied[0] == k
 
     # -- the cloud --------------------------------------------------------------------------
@@ -213,7 +224,8 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
     with realtime_loop(freeze_gc=False):
         for k in range(steps):
             while True:
-                sim.sensor.send(MsgType.SENSOR, messages.encode_sensor(k, k * dt, phi), now)
+                life_time = (k - sim.life_start) * dt
+                sim.sensor.send(MsgType.SENSOR, messages.encode_sensor(k, life_time, phi), now)
                 sim.edge(now)
                 beat = now >= next_beat
                 if beat:
@@ -226,10 +238,13 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
             now += dt
             if sim.applied is not None and sim.applied[0] == k:
                 held[:] = sim.applied[1]
-                reset = sim.applied[2]
+                reset = sim.applied[2] or sim.reset_owed
             else:
-                missed, reset = missed + 1, False  # realtime: the held action
-            phi = plant.reset() if reset else plant.step(held)
+                missed, reset = missed + 1, sim.reset_owed  # realtime: the held action
+            if reset:
+                phi, sim.reset_owed, sim.life_start = plant.reset(), False, k + 1
+            else:
+                phi = plant.step(held)
     made = sim.costs[~np.isnan(sim.costs)]
     q = made[-max(1, len(made) // 4) :]
     return {"condition": cfg.condition.name, "controller": controller, "steps": steps,

@@ -1,0 +1,29 @@
+"""Lives: a damage makes a reset owed until a reading of a new life (life time 0.0) arrives."""
+
+from __future__ import annotations
+
+from crl2rt.edge.lives import AWAIT, RUN, START, Lives
+
+DT = 5e-4
+
+
+def test_a_damage_is_owed_a_reset_until_the_plant_shows_a_new_life():
+    lives = Lives()
+    assert [lives.reading(k, k * DT) for k in range(3)] == [START, RUN, RUN]
+    lives.damaged()  # reading 2 showed damage
+    # the plant missed the request twice (its readings are still of the old life)
+    assert [lives.reading(k, k * DT) for k in (3, 4)] == [AWAIT, AWAIT]
+    assert lives.reading(5, 0.0) == START  # it reset: the new life starts here
+    assert lives.reading(6, DT) == RUN
+    assert (lives.lives, lives.awaited) == (2, 2)
+
+
+def test_a_re_sent_first_reading_is_not_another_life_and_a_late_joiner_starts_at_once():
+    lives = Lives()
+    assert lives.reading(0, 0.0) == START
+    assert lives.reading(0, 0.0) == RUN  # the same reading again (lockstep re-send)
+    joiner = Lives()
+    assert joiner.reading(1234, 0.617) == START  # an edge restarted beside a running plant
+    assert joiner.reading(1235, 0.6175) == RUN
+    # a reset the edge did not ask for (the plant restarted) still starts a new life
+    assert joiner.reading(1236, 0.0) == START and joiner.lives == 2
