@@ -44,3 +44,14 @@ def test_without_faults_every_datagram_arrives_and_the_run_is_deterministic():
     for name in ("plant->edge", "edge->plant"):
         c = a["links"][name]
         assert c["sent"] == c["received"] == 600 and c["lost"] == 0 and c["rejected"] == 0
+
+
+def test_under_loss_every_damage_is_one_plant_reset_and_one_new_life():
+    # a 10° damage limit so that the PID alone damages the plant hundreds of times; 30 % loss
+    # on every link in realtime pacing drops or delays many of the reset requests
+    cfg = load_config(condition="load1-60hz", overrides={"task.damage_deg": 10})
+    r = run_over_faults(cfg, "pid", 3000, FaultSpec.parse("loss=0.3"), fault_seed=1,
+                        pacing="realtime", classical_only=True)
+    assert r["missed_deadlines"] > 1000 and r["damage_events"] > 100
+    assert r["plant_resets"] == r["damage_events"]  # none lost, none repeated
+    assert r["lives"] - r["plant_resets"] in (0, 1)  # the first life; the last may not be seen

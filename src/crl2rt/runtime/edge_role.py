@@ -55,7 +55,7 @@ class EdgeRole:
         self.reassembler = chunks.Reassembler()
         self.heartbeat_s, self.cloud_timeout_s = heartbeat_s, cloud_timeout_s
         self.phi = np.zeros(4)
-        self.lives = lives.Lives()
+        self.lives = lives.Lives(cfg.sim.dt)
         self.cloud_silent = False
         self.cloud_silent_events = 0
         self.weights_max_age_s = weights_max_age_s

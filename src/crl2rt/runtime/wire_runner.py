@@ -97,7 +97,7 @@ class WireSim:
         self.due, self.since_publish, self.edge_version = 0.0, 0, 0
         self.parts: list[bytes] = []
         self.part_version, self.last_resend = 0, -np.inf
-        self.lives = lives.Lives()
+        self.lives = lives.Lives(cfg.sim.dt)
         self.life_start = 0  # the plant's: the step its current life began at
         self.reset_owed = False  # the plant's: a late ACTION of this life asked for a reset
         self.last_action = (-1, b"")  # the edge's last ACTION (step, payload), re-sent on a repeat
@@ -220,7 +220,7 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
     held = np.zeros(4)
     phi = plant.reset()
     sim.node.reset(phi)
-    now, next_beat, missed, resends = 0.0, 0.0, 0, 0
+    now, next_beat, missed, resends, plant_resets = 0.0, 0.0, 0, 0, 0
     with realtime_loop(freeze_gc=False):
         for k in range(steps):
             while True:
@@ -243,6 +243,7 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
                 missed, reset = missed + 1, sim.reset_owed  # realtime: the held action
             if reset:
                 phi, sim.reset_owed, sim.life_start = plant.reset(), False, k + 1
+                plant_resets += 1
             else:
                 phi = plant.step(held)
     made = sim.costs[~np.isnan(sim.costs)]
@@ -251,7 +252,8 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
             "pacing": pacing, "classical_only": classical_only,
             "faults": None if faults is None else vars(faults),
             "cost_last_quarter": float(q.mean()) if len(q) else None,
-            "damage_events": sim.node.counters.damage, "rows": sim.rows,
+            "damage_events": sim.node.counters.damage, "plant_resets": plant_resets,
+            "lives": sim.lives.lives, "rows": sim.rows,
             "missed_deadlines": missed, "sensor_resends": resends, "sim_time_s": now,
             "updates": sim.learner.counters.updates if sim.learner else 0,
             "weights_installed": sim.node.counters.installs,
