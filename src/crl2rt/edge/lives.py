@@ -5,9 +5,9 @@ a life (the start, and each reset). So each reading names the step its life bega
 minus life time / dt), and a new start step is a new life even if its first readings were lost.
 After a damage event the edge asks for a reset on every ACTION it sends, and runs no controller
 and makes no transition rows, until a reading of a new life arrives; the node's new life starts
-at that reading. So a reset request that was lost or
-came too late is asked again, the plant is never controlled as if it had restarted when it has
-not, and one damage is one event. Sans-IO: readings in, a verdict out.
+at that reading. So a reset request that was lost or came too late is asked again, the plant is
+never controlled as if it had restarted when it has not, and one damage is one event. Sans-IO:
+readings in, a verdict out.
 """
 
 from __future__ import annotations
