@@ -36,4 +36,6 @@ def test_a_new_life_is_seen_even_when_its_first_readings_were_lost():
     assert lives.reading(13, 2 * DT) == START  # this life began at step 11
     assert lives.reading(14, 3 * DT) == RUN
     assert lives.reading(9, 9 * DT) == RUN  # a reading of the old life arriving late: stale
-    assert lives.reading(15, float("nan")) == RUN and lives.lives == 2  # a corrupt field
+    for corrupt in (float("nan"), float("inf"), 1e308, -DT):  # 1e308 / dt overflows
+        assert lives.reading(15, corrupt) == RUN
+    assert lives.lives == 2

@@ -29,9 +29,10 @@ class Lives:
         self.awaited = 0  # readings answered with a reset request while one was owed
 
     def reading(self, step: int, life_time: float) -> str:
-        if not math.isfinite(life_time):  # a corrupt field: no news about lives
+        steps_in = life_time / self.dt
+        if not (math.isfinite(steps_in) and steps_in >= 0.0):  # corrupt or hostile: no news
             return AWAIT if self.awaiting else RUN
-        began = step - round(life_time / self.dt)
+        began = step - round(steps_in)
         if self._life_step is not None and began < self._life_step:
             return RUN  # a late reading of an earlier life: the node drops it as stale
         new_life = began != self._life_step
