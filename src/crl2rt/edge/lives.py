@@ -23,7 +23,6 @@ class Lives:
     def __init__(self, dt: float) -> None:
         self.dt = dt
         self.awaiting = False
-        self.started = False
         self._life_step: int | None = None  # the step the plant's current life began at
         self.lives = 0  # lives started (the first included)
         self.awaited = 0  # readings answered with a reset request while one was owed
@@ -36,9 +35,9 @@ class Lives:
         if self._life_step is not None and began < self._life_step:
             return RUN  # a late reading of an earlier life: the node drops it as stale
         new_life = began != self._life_step
-        if new_life or not self.started:  # (an edge that joins a running plant starts at once)
+        if new_life:  # (also the first reading: an edge that joins a running plant starts at once)
             self._life_step = began
-            self.started, self.awaiting = True, False
+            self.awaiting = False
             self.lives += 1
             return START
         if self.awaiting:

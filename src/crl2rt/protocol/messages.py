@@ -31,6 +31,7 @@ BATCH = struct.Struct("<HH")
 CHUNK = struct.Struct("<IHHI32s")
 MAX_COLD = 1024
 MODES = ("classical-only", "waiting", "interleaved")
+MODE_CODES = {name: i for i, name in enumerate(MODES)}
 
 
 def row_dtype(state_dim: int) -> np.dtype:
@@ -58,6 +59,11 @@ def decode_sensor(payload) -> tuple[int, float, tuple[float, float, float, float
 def encode_action(step: int, version: int, mode: int, source: int, action, flags: int = 0) -> bytes:
     return ACTION.pack(step, version, mode, source, flags, action[0], action[1], action[2],
                        action[3])
+
+
+def encode_reset_request(step: int, version: int, mode: int) -> bytes:
+    """The ACTION an edge sends while a reset is owed (edge/lives.py): no torque, reset flag."""
+    return ACTION.pack(step, version, mode, tr.SOURCE_FALLBACK, ACTION_RESET, 0.0, 0.0, 0.0, 0.0)
 
 
 def decode_action(payload) -> tuple[int, int, int, int, int, tuple[float, float, float, float]]:

@@ -192,7 +192,7 @@ def build_report(run_dir: Path) -> dict[str, Any]:
         "missed_deadlines": reports["plant"]["missed_deadlines"],
         "overruns": reports["plant"]["overruns"],
         "longest_miss_run": reports["plant"]["longest_miss_run"],
-        "damage_after_stall": sum(1 for e in reports["plant"]["reset_events"] if e["after_miss_burst"]),
+        "damage_after_stall": reports["plant"]["resets_after_stall"],
         "weights_installed": edge["counters"]["installs"],
         "final_weight_version": edge["weight_version"],
         "cost_last_quarter": float(q.mean()) if n else None,

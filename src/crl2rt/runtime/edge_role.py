@@ -31,9 +31,8 @@ from crl2rt.protocol import chunks, messages
 from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE, MsgType
 from crl2rt.runtime.peers import Peers
 
-MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
+MODE_CODES = messages.MODE_CODES
 MAX_EVENTS = 100
-_ZERO = np.zeros(4)  # the action sent with a repeated reset request (the plant resets instead)
 RECENT = 400  # control steps before a damage event whose sources are counted in its record
 
 
@@ -91,9 +90,8 @@ class EdgeRole:
         node = self.node
         verdict = self.lives.reading(step, life_time)
         if verdict == lives.AWAIT:  # damage, and the plant has not reset yet: ask again
-            self.peers.send("plant", MsgType.ACTION, messages.encode_action(
-                step, node.version, MODE_CODES[node.mode], tr.SOURCE_FALLBACK, _ZERO,
-                messages.ACTION_RESET), now)
+            self.peers.send("plant", MsgType.ACTION, messages.encode_reset_request(
+                step, node.version, MODE_CODES[node.mode]), now)
             return
         if verdict == lives.START:
             node.reset(self.phi, step)  # a (new) life starts at this reading

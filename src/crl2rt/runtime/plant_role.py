@@ -47,6 +47,7 @@ class PlantCounters:
     # runs of consecutive missed deadlines by length: 1, 2, 3-4, 5-8, 9-16, 17+
     miss_runs: list[int] = field(default_factory=lambda: [0] * len(RUN_BINS))
     longest_miss_run: int = 0
+    resets_after_stall: int = 0  # resets within STALL_WINDOW steps of a run of BURST_STEPS+
 
 
 RUN_BINS = ("1", "2", "3-4", "5-8", "9-16", "17+")
@@ -91,8 +92,10 @@ class PlantRole:
             self._reset_next = False
             self.plant.reset()
             self.counters.resets += 1
+            burst = self._recent_burst()
+            self.counters.resets_after_stall += burst is not None
             if len(self.reset_events) < MAX_EVENTS:
-                self.reset_events.append({"step": self.k, "after_miss_burst": self._recent_burst()})
+                self.reset_events.append({"step": self.k, "after_miss_burst": burst})
             self.k += 1
             self.counters.steps += 1
             self._life_start = self.k
@@ -228,6 +231,6 @@ class PlantRole:
                 "stale_actions": c.stale_actions, "missed_deadlines": c.missed_deadlines,
                 "overruns": c.overruns, "watchdog_zero": c.watchdog_zero, "resets": c.resets,
                 "miss_runs": dict(zip(RUN_BINS, c.miss_runs, strict=True)),
-                "longest_miss_run": c.longest_miss_run,
+                "longest_miss_run": c.longest_miss_run, "resets_after_stall": c.resets_after_stall,
                 "miss_bursts": self.miss_bursts, "reset_events": self.reset_events,
                 **self.peers.counters()}

@@ -33,7 +33,7 @@ from crl2rt.protocol.faults import FaultInjector, FaultSpec
 from crl2rt.protocol.link import Receiver, Sender
 from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE, MsgType
 
-MODE_CODES = {name: i for i, name in enumerate(messages.MODES)}
+MODE_CODES = messages.MODE_CODES
 
 
 class SimLink:
@@ -114,9 +114,8 @@ class WireSim:
                 continue
             verdict = self.lives.reading(j, life_time)
             if verdict == lives.AWAIT:  # damage, and the plant has not reset yet: ask again
-                self.action.send(MsgType.ACTION, messages.encode_action(
-                    j, node.version, MODE_CODES[node.mode], tr.SOURCE_FALLBACK, np.zeros(4),
-                    messages.ACTION_RESET), now)
+                self.action.send(MsgType.ACTION, messages.encode_reset_request(
+                    j, node.version, MODE_CODES[node.mode]), now)
                 continue
             if verdict == lives.START:
                 node.reset(np.asarray(reading), j)
