@@ -26,7 +26,7 @@ from crl2rt.runtime.runner import run
 def main(condition="load1-20hz", controller="pid", seed=0, steps=450_000, sets=()) -> None:
     overrides = dict(PRESETS["paper"].overrides)
     overrides.update(parse_sets(list(sets)))
-    cfg = load_config(condition=condition, overrides=overrides).replace(seed=seed)
+    cfg = load_config(condition=condition, overrides=overrides).replace(seed=seed).for_controller(controller)
     learner = Learner(cfg, "cpu")
     comp = learner.composer
     decisions = []  # (rows seen when decided, branch, Q-bar judged, best Q-bar before)

@@ -16,6 +16,20 @@ def test_six_conditions_ship_with_their_frequencies_and_loads():
     assert (c.frequency_hz, c.yaw_mechanism) == (40.0, True)
 
 
+def test_apid_learns_at_twice_the_actor_rate_at_40_and_60_hz_only():
+    for name in condition_names():
+        scale = load_config(condition=name).learner.actor_lr_scale
+        assert scale == ((1.0, 1.0, 1.0) if name.endswith("20hz") else (1.0, 2.0, 1.0)), name
+
+
+def test_for_controller_names_the_controller_in_the_loop_and_in_the_hash(cfg):
+    assert cfg.edge.controller == "pid" and cfg.for_controller("pid") is cfg
+    apid = cfg.for_controller("apid")
+    assert apid.edge.controller == "apid" and apid.hash() != cfg.hash()
+    with pytest.raises(ConfigError, match=r"edge\.controller"):
+        cfg.for_controller("lqr")
+
+
 def test_unknown_key_names_the_key_and_lists_valid_ones():
     with pytest.raises(ConfigError) as err:
         load_config(overrides={"sim.integrater": "fast"})

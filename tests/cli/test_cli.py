@@ -104,6 +104,18 @@ def test_role_command_bad_address_and_faults_are_clear_errors(capsys):
     assert "probability" in capsys.readouterr().err
 
 
+def test_every_role_takes_the_controller_into_the_config_the_handshake_compares():
+    from crl2rt.cli import roles
+
+    def cfg(role, peers, *argv):
+        return roles.role_config(roles._parser(role, peers, 9100).parse_args(list(argv)))
+
+    apid = [cfg(r, p, "--controller", "apid", "--condition", "load1-40hz")
+            for r, p in (("plant", ["edge"]), ("edge", ["plant", "cloud"]), ("cloud", ["edge"]))]
+    assert {c.hash() for c in apid} == {apid[0].hash()} and apid[0].edge.controller == "apid"
+    assert cfg("cloud", ["edge"], "--condition", "load1-40hz").hash() != apid[0].hash()
+
+
 def test_role_command_bad_scheduling_is_a_clear_error(capsys):
     from crl2rt.cli import roles
 

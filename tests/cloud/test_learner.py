@@ -83,6 +83,20 @@ def test_actor_lr_halves_every_half_life_of_transitions(cfg):
     assert constant.actor_opt.param_groups[0]["lr"] == cfg.learner.actor_lr
 
 
+def test_actor_rate_follows_the_controller_in_the_loop():
+    from crl2rt.config import load_config
+
+    cfg = load_config(condition="load2-40hz")
+    base = cfg.learner.actor_lr
+    for name, factor in (("pid", 1.0), ("apid", 2.0), ("mrac", 1.0)):
+        learner = Learner(cfg.for_controller(name), "cpu")
+        assert learner.actor_opt.param_groups[0]["lr"] == base * factor, name
+    halved = Learner(cfg.for_controller("apid").replace(**{"learner.actor_lr_half_life_steps": 40}),
+                     "cpu")
+    _feed(halved, 40)
+    assert halved.actor_opt.param_groups[0]["lr"] == pytest.approx(base, rel=1e-9)  # 2 x base / 2
+
+
 def test_export_versions_increase(cfg):
     learner = Learner(cfg, "cpu")
     assert [learner.export()[1] for _ in range(3)] == [1, 2, 3]

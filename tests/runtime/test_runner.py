@@ -55,3 +55,11 @@ def test_run_log_saves_steps_and_summary(cfg, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     for key in ("cost_last_quarter", "damage_events", "steps", "updates"):
         assert key in summary
+
+
+def test_a_learner_made_for_another_controller_is_refused(cfg):
+    pytest.importorskip("torch")
+    from crl2rt.cloud.learner import Learner
+
+    with pytest.raises(ValueError, match="made for 'pid'"):
+        runner.run(cfg, "apid", 10, learner=Learner(cfg, "cpu"))

@@ -38,6 +38,9 @@ def _parser(role: str, peers: list[str], default_port: int) -> argparse.Argument
     p = argparse.ArgumentParser(prog=f"crl2rt-{role}", description=f"The CRL2RT {role} role.")
     p.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
                    help="operating condition (default load1-60hz; the same on every role)")
+    p.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="classical controller in the loop (default: edge.controller from the "
+                   "config; the same on every role: the cloud's learner follows it)")
     p.add_argument("--config", default=None, help="YAML config (default: the shipped default)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value (the same on every role)")
@@ -66,16 +69,23 @@ def _parser(role: str, peers: list[str], default_port: int) -> argparse.Argument
     return p
 
 
+def role_config(args: argparse.Namespace):
+    """The run's config from a role's arguments; its hash is what the handshake compares."""
+    from crl2rt.config import load_config
+
+    cfg = load_config(args.config, args.condition, overrides(args.set))
+    return cfg.for_controller(args.controller) if args.controller else cfg
+
+
 def _run(role: str, args: argparse.Namespace, make) -> int:
     logging.basicConfig(level=args.log_level.upper(), format=f"crl2rt-{role} %(levelname)s %(message)s")
     stopping = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stopping.append(True))
     try:
-        from crl2rt.config import load_config
         from crl2rt.runtime.peers import Peers
 
-        cfg = load_config(args.config, args.condition, overrides(args.set))
+        cfg = role_config(args)
         key = args.key_file.read_bytes().strip() if args.key_file else None
         if key is None and os.environ.get("CRL2RT_KEY"):
             key = os.environ["CRL2RT_KEY"].encode()
@@ -157,8 +167,6 @@ def plant_main(argv: list[str] | None = None) -> int:
 
 def edge_main(argv: list[str] | None = None) -> int:
     p = _parser("edge", ["plant", "cloud"], 9101)
-    p.add_argument("--controller", choices=CONTROLLERS, default=None,
-                   help="classical controller (default: edge.controller from the config)")
     p.add_argument("--classical-only", action="store_true", help="never run the actor")
     p.add_argument("--no-cloud", action="store_true", help="run without a cloud (classical only)")
     p.add_argument("--log", type=Path, default=None, help="write per-step cost/source/version (.npz)")
@@ -182,7 +190,7 @@ def edge_main(argv: list[str] | None = None) -> int:
         def __init__(self, cfg, net):
             from crl2rt.runtime.edge_role import EdgeRole
 
-            self.role = EdgeRole(cfg, net, args.controller, args.classical_only,
+            self.role = EdgeRole(cfg, net, cfg.edge.controller, args.classical_only,
                                  cloud_timeout_s=args.cloud_timeout_ms * 1e-3, spin=args.spin,
                                  weights_max_age_s=args.weights_max_age_s)
             self.run, self.report = self.role.run, self.role.report

@@ -17,7 +17,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from crl2rt.config import load_config
     from crl2rt.runtime import runner
 
-    cfg = load_config(args.config, args.condition, overrides(args.set))
+    cfg = load_config(args.config, args.condition, overrides(args.set)).for_controller(args.controller)
     if args.seed is not None:
         cfg = cfg.replace(seed=args.seed)
     if args.steps_per_update is not None:

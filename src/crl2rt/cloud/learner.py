@@ -13,8 +13,9 @@ better. Every
 ``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
 It also sums, row by row, the weights it last exported (taken as what the edge ran), so that
 the composer can keep their mean over the segment (``composer.best_weights: mean``).
-``export()`` gives the actor as an edge weight blob with a new version number. Sans-IO: rows
-in, blobs out; no clock.
+``export()`` gives the actor as an edge weight blob with a new version number. The actor's rate
+is ``actor_lr`` times ``actor_lr_scale`` of the controller in the loop (``edge.controller``).
+Sans-IO: rows in, blobs out; no clock.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from crl2rt.cloud.replay import ReplayBuffer
 from crl2rt.config import Config
 from crl2rt.edge import transition as tr
 from crl2rt.errors import ConfigError
+from crl2rt.paper import CONTROLLERS
 
 
 def resolve_device(name: str) -> torch.device:
@@ -42,6 +44,11 @@ def resolve_device(name: str) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise ConfigError("learner.device", name, "no CUDA device is available; use cpu or auto")
     return torch.device(name)
+
+
+def actor_lr(cfg: Config) -> float:
+    """The actor's learning rate with the controller the edge runs (``edge.controller``)."""
+    return cfg.learner.actor_lr * cfg.learner.actor_lr_scale[CONTROLLERS.index(cfg.edge.controller)]
 
 
 @dataclass
@@ -67,7 +74,8 @@ class Learner:
         torch.manual_seed(self.seed)
         self.actor = build_actor(cfg).to(self.device)
         self.critic = build_critic(cfg).to(self.device)
-        self.actor_opt = ForeachLion(self.actor.parameters(), lr=lc.actor_lr,
+        self.actor_lr = actor_lr(cfg)
+        self.actor_opt = ForeachLion(self.actor.parameters(), lr=self.actor_lr,
                                      betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
         self.critic_opt = ForeachLion(self.critic.parameters(), lr=lc.critic_lr,
                                       betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
@@ -161,7 +169,7 @@ class Learner:
         self.critic_opt.step()
 
         if lc.actor_lr_half_life_steps:  # annealed with the edge's ε_TICP, on the same clock
-            lr = lc.actor_lr * 0.5 ** (self.counters.rows / lc.actor_lr_half_life_steps)
+            lr = self.actor_lr * 0.5 ** (self.counters.rows / lc.actor_lr_half_life_steps)
             for group in self.actor_opt.param_groups:
                 group["lr"] = lr
         s = b["s"][: lc.actor_batch]

@@ -253,6 +253,10 @@ class LearnerConfig:
 
     gamma: float = param(lo=0, hi=0.999, source="paper")
     actor_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
+    # factor on actor_lr with each classical controller (pid, apid, mrac: paper.CONTROLLERS),
+    # the one named by edge.controller; set per frequency in the condition files
+    actor_lr_scale: tuple[float, ...] = param(lo=0, lo_open=True, hi=1000, length=3,
+                                              source="calibrated")
     critic_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
     lion_betas: tuple[float, ...] = param(lo=0, hi=0.9999, length=2, source="lit")
     weight_decay: float = param(lo=0, hi=10, source="assumed")
@@ -330,6 +334,11 @@ class Config:
         data = {k: v for k, v in self.to_dict().items() if k not in without}
         blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def for_controller(self, name: str) -> Config:
+        """This config with ``edge.controller`` = ``name``: the classical controller in the loop,
+        which the learner's settings follow (``learner.actor_lr_scale``)."""
+        return self if self.edge.controller == name else self.replace(**{"edge.controller": name})
 
     def replace(self, **overrides: Any) -> Config:
         """A copy with dotted-key overrides applied and validated, e.g. ``{"sim.integrator": "radau"}``."""

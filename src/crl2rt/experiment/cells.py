@@ -44,10 +44,12 @@ class Cell:
         return f"{self.condition}-{self.agent}-{self.mode}-s{self.seed}"
 
     def config(self):
-        """The effective config of the cell: defaults, the condition, overrides, seed."""
+        """The effective config of the cell: defaults, the condition, overrides, seed, and its
+        classical controller as ``edge.controller``."""
         from crl2rt.config import load_config
 
-        return load_config(condition=self.condition, overrides=dict(self.overrides)).replace(seed=self.seed)
+        cfg = load_config(condition=self.condition, overrides=dict(self.overrides)).replace(seed=self.seed)
+        return cfg if self.mode == "rl" else cfg.for_controller(self.agent)
 
     def resume_hash(self) -> str:
         """Hash of the effective config without the sections this cell's mode never reads."""

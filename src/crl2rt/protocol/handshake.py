@@ -42,4 +42,5 @@ def check(fields: dict, expected_role: str, config_hash: str) -> None:
     theirs = fields.get("config_hash")
     if theirs != config_hash:
         raise HandshakeError(f"peer {role} runs config {theirs!r}, this end {config_hash!r}: "
-                             "start every role with the same config and condition")
+                             "start every role with the same --config, --condition, --controller "
+                             "and --set")

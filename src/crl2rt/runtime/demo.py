@@ -115,7 +115,7 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
                                                            strict=True)}
     else:
         addr = {r: hosts[r][1] for r in ("plant", "edge", "cloud")}
-    common = ["--condition", condition, "--status", *common_args]
+    common = ["--condition", condition, "--controller", controller, "--status", *common_args]
     if faults:
         common += ["--faults", faults]
     for s in sets or []:
@@ -135,8 +135,8 @@ def run_demo(steps: int, run_dir: Path, condition: str = "load1-60hz", controlle
         cloud = start("cloud", ["--edge", addr["edge"], "--checkpoint", str(run_dir / "learner.pt"),
                                 *cloud_args])
         _wait_for(roles, sel, lambda: bool(cloud.status), 120, "waiting for the cloud to start")
-        edge = start("edge", ["--plant", addr["plant"], "--cloud", addr["cloud"], "--controller",
-                              controller, "--log", str(run_dir / "edge_steps.npz"), *edge_args])
+        edge = start("edge", ["--plant", addr["plant"], "--cloud", addr["cloud"],
+                              "--log", str(run_dir / "edge_steps.npz"), *edge_args])
         _wait_for(roles, sel, lambda: edge.status.get("cloud_ready", False), 60,
                   "waiting for the edge-cloud handshake")
         plant = start("plant", ["--edge", addr["edge"], "--steps", str(steps), "--pacing", pacing,

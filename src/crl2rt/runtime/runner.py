@@ -73,7 +73,12 @@ class RunLog:
 def run(cfg: Config, controller: str, steps: int, *, classical_only: bool = False,
         device: str | None = None, integrator: str | None = None, learner=None,
         progress=None) -> RunLog:
-    """Run ``steps`` control steps; ``progress(n, info)`` is called every 1000 steps."""
+    """Run ``steps`` control steps; ``progress(n, info)`` is called every 1000 steps. The run's
+    config names ``controller`` as ``edge.controller`` (what the learner's settings follow)."""
+    cfg = cfg.for_controller(controller)
+    if learner is not None and learner.cfg.edge.controller != controller:
+        raise ValueError(f"the learner was made for {learner.cfg.edge.controller!r}, "
+                         f"the run is of {controller!r}")
     plant = Plant(cfg, integrator)
     node = EdgeNode(cfg, controller=controller, classical_only=classical_only)
     if learner is None and not classical_only:

@@ -77,6 +77,7 @@ class WireSim:
 
     def __init__(self, cfg: Config, controller: str, steps: int, faults: FaultSpec | None,
                  fault_seed: int, classical_only: bool, chunk_size: int) -> None:
+        cfg = cfg.for_controller(controller)
         self.cfg, self.steps, self.chunk_size = cfg, steps, chunk_size
         self.plant = Plant(cfg)
         self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only)
