@@ -16,10 +16,11 @@ def test_six_conditions_ship_with_their_frequencies_and_loads():
     assert (c.frequency_hz, c.yaw_mechanism) == (40.0, True)
 
 
-def test_apid_learns_at_twice_the_actor_rate_at_40_and_60_hz_only():
+def test_actor_rate_factor_is_one_for_every_controller_and_condition_by_default():
     for name in condition_names():
-        scale = load_config(condition=name).learner.actor_lr_scale
-        assert scale == ((1.0, 1.0, 1.0) if name.endswith("20hz") else (1.0, 2.0, 1.0)), name
+        assert load_config(condition=name).learner.actor_lr_scale == (1.0, 1.0, 1.0), name
+    with pytest.raises(ConfigError, match="exactly 3"):
+        load_config(overrides={"learner.actor_lr_scale": [1.0, 2.0]})
 
 
 def test_for_controller_names_the_controller_in_the_loop_and_in_the_hash(cfg):

@@ -86,7 +86,7 @@ def test_actor_lr_halves_every_half_life_of_transitions(cfg):
 def test_actor_rate_follows_the_controller_in_the_loop():
     from crl2rt.config import load_config
 
-    cfg = load_config(condition="load2-40hz")
+    cfg = load_config(condition="load2-40hz", overrides={"learner.actor_lr_scale": [1.0, 2.0, 1.0]})
     base = cfg.learner.actor_lr
     for name, factor in (("pid", 1.0), ("apid", 2.0), ("mrac", 1.0)):
         learner = Learner(cfg.for_controller(name), "cpu")

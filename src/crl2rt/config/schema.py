@@ -254,7 +254,7 @@ class LearnerConfig:
     gamma: float = param(lo=0, hi=0.999, source="paper")
     actor_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
     # factor on actor_lr with each classical controller (pid, apid, mrac: paper.CONTROLLERS),
-    # the one named by edge.controller; set per frequency in the condition files
+    # the one named by edge.controller (a condition file may set it per frequency)
     actor_lr_scale: tuple[float, ...] = param(lo=0, lo_open=True, hi=1000, length=3,
                                               source="calibrated")
     critic_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")

@@ -121,7 +121,7 @@ learner:                   # Section VI-B
   gamma: 0.9               # discount                                         [paper]
   actor_lr: 3.0e-6         # Lion; the paper's 0.015 damages the plant here (docs/learning.md) [calibrated]
   actor_lr_scale: [1.0, 1.0, 1.0]  # factor on actor_lr with pid, apid, mrac (edge.controller);
-                           # the 40 and 60 Hz condition files set APID's (docs/learning.md) [calibrated]
+                           # APID x2 at 40/60 Hz was tried and not adopted (docs/learning.md) [calibrated]
   critic_lr: 3.0e-4        # Lion; the paper's 0.0015 likewise                [calibrated]
   lion_betas: [0.9, 0.99]  # lion-pytorch defaults                            [lit]
   weight_decay: 0.0
