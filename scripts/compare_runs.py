@@ -4,13 +4,12 @@ the second's improvement in a "before" column, and the count of targets met in e
 Usage: python scripts/compare_runs.py NEW_DIR [OLD_DIR] [--seeds 0,1] [--per-seed]
 
 Both folders hold results.json (``crl2rt experiment --out DIR``; a results JSON file itself is
-taken too); either may be several folders
-joined by ``+`` (``A+B``), whose cells are pooled (a CRL2RT cell in two of them is an error; a
-controller alone is the same life in every run of its seed, and the first is kept). Costs are
-seed means over the seeds present in each (or only those given); ``--per-seed`` adds each
-seed's improvement in NEW_DIR as a column (blank where that seed lacks the cell), and the count
-of cells better than the controller alone in every seed they have. Without OLD_DIR the
-"before" column and counts are left out. Prints Markdown.
+taken too). Either may be several joined by ``+`` (``A+B``), whose cells are pooled: a CRL2RT
+cell in two of them is an error; a controller alone is the same life in every run of its seed,
+and the first is kept. Costs are seed means over the seeds present in each (or only those
+given); ``--per-seed`` adds each seed's improvement in NEW_DIR as a column (blank where that
+seed lacks the cell), and the count of cells better than the controller alone in every seed
+they have. Without OLD_DIR the "before" column and counts are left out. Prints Markdown.
 """
 
 from __future__ import annotations
