@@ -190,7 +190,7 @@ def edge_main(argv: list[str] | None = None) -> int:
         def __init__(self, cfg, net):
             from crl2rt.runtime.edge_role import EdgeRole
 
-            self.role = EdgeRole(cfg, net, cfg.edge.controller, args.classical_only,
+            self.role = EdgeRole(cfg, net, classical_only=args.classical_only,
                                  cloud_timeout_s=args.cloud_timeout_ms * 1e-3, spin=args.spin,
                                  weights_max_age_s=args.weights_max_age_s)
             self.run, self.report = self.role.run, self.role.report

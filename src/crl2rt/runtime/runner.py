@@ -80,7 +80,7 @@ def run(cfg: Config, controller: str, steps: int, *, classical_only: bool = Fals
         raise ValueError(f"the learner was made for {learner.cfg.edge.controller!r}, "
                          f"the run is of {controller!r}")
     plant = Plant(cfg, integrator)
-    node = EdgeNode(cfg, controller=controller, classical_only=classical_only)
+    node = EdgeNode(cfg, classical_only=classical_only)  # cfg names the controller
     if learner is None and not classical_only:
         from crl2rt.cloud.learner import Learner
 

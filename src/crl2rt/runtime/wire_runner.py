@@ -80,7 +80,7 @@ class WireSim:
         cfg = cfg.for_controller(controller)
         self.cfg, self.steps, self.chunk_size = cfg, steps, chunk_size
         self.plant = Plant(cfg)
-        self.node = EdgeNode(cfg, controller=controller, classical_only=classical_only)
+        self.node = EdgeNode(cfg, classical_only=classical_only)  # cfg names the controller
         self.learner = None
         if not classical_only:
             from crl2rt.cloud.learner import Learner
