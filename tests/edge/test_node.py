@@ -309,16 +309,23 @@ def test_steps_allocate_nothing(cfg, controller, actor_mode, ticp_mode):
     node.offer_weights(_blob(node), 1)
     phis = _readings(12_000)
     steps = list(range(len(phis)))
-    for k in range(2000):
+    held = np.full(4, 0.25)  # the plant reports a held action on every third step
+
+    def step(k: int) -> None:
+        if k % 3 == 0:
+            node.take_applied(steps[k], held)
         node.step(steps[k], phis[k], 0.0)
+
+    for k in range(2000):
+        step(k)
     tracemalloc.start()
     try:
         for k in range(2000, 2100):  # counters (Python ints) are now objects made while tracing
-            node.step(steps[k], phis[k], 0.0)
+            step(k)
         start, _ = tracemalloc.get_traced_memory()
         tracemalloc.reset_peak()
         for k in range(2100, 12_000):
-            node.step(steps[k], phis[k], 0.0)
+            step(k)
         end, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -374,3 +381,81 @@ def test_gain_mode_scales_the_controller_and_needs_relative_ticp(cfg):
         else:
             assert np.all(np.abs(u) <= cfg.edge.ticp)
         assert np.allclose(action, np.clip(base * (1.0 + u), -1.0, 1.0))
+
+
+# -- the plant's applied action (SENSOR, protocol 3) -------------------------------------------
+def _newest_pair_action(node: EdgeNode) -> np.ndarray:
+    pairs = node.cfg.task.history + 1
+    return node.state[(pairs - 1) * 8 + 4 : pairs * 8]  # Eq. 76: the newest pair's a^n
+
+
+@pytest.mark.parametrize("actor_mode", ["direct", "residual"])
+def test_a_held_action_goes_into_the_history_and_the_amended_row(cfg, actor_mode):
+    from crl2rt.edge.applied import AMENDED, AS_CHOSEN
+
+    node = EdgeNode(cfg.replace(**{"edge.actor_mode": actor_mode}))
+    phis = _readings(3)
+    node.step(0, phis[0], 0.0)
+    held = node.action.copy()
+    assert node.take_applied(1, held) == AS_CHOSEN  # applied as chosen: nothing to amend
+    node.step(1, phis[1], 0.0)
+    chosen, base = node.action.copy(), node._base.copy()
+    np.testing.assert_array_equal(_newest_pair_action(node), held)
+    # step 1's ACTION missed its deadline: the plant held step 0's action
+    assert node.take_applied(2, held) == AMENDED and node.counters.unapplied == 1
+    want = held if actor_mode == "direct" else held - base
+    np.testing.assert_allclose(node.amended_action, want, atol=1e-15)
+    assert not np.allclose(chosen, held)
+    node.step(2, phis[2], 0.0)
+    np.testing.assert_array_equal(_newest_pair_action(node), held)  # not the chosen one
+
+
+def test_invalid_applied_actions_are_ignored_and_a_new_life_has_nothing_to_amend(cfg):
+    from crl2rt.edge.applied import AS_CHOSEN, INVALID
+
+    node = EdgeNode(cfg)
+    node.step(0, _readings(1)[0], 0.0)
+    chosen = node.action.copy()
+    for bad in ((np.nan, 0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0), (0.0, 0.0, -np.inf, 0.0)):
+        assert node.take_applied(1, bad) == INVALID
+    assert node.counters.bad_applied == 3 and node.counters.unapplied == 0
+    np.testing.assert_array_equal(node._last_action, chosen)
+    assert node.take_applied(0, (0.5,) * 4) == AS_CHOSEN  # a stale reading
+    node.reset(np.zeros(4), 7)
+    assert node.take_applied(7, (0.5,) * 4) == AS_CHOSEN  # the first reading of a life
+    assert node.counters.unapplied == 0
+
+
+def test_the_gain_actor_cannot_write_an_applied_action_on_a_zero_base(cfg):
+    from crl2rt.edge.applied import UNWRITABLE
+
+    node = EdgeNode(cfg.replace(**{"edge.actor_mode": "gain", "edge.ticp_mode": "relative"}))
+    node.step(0, np.zeros(4), 0.0)
+    node._base[:] = (0.0, 0.2, 0.2, 0.2)  # the controller's own action on wing 1 was zero
+    assert node.take_applied(1, (0.1, 0.1, 0.1, 0.1)) == UNWRITABLE
+
+
+def test_the_mrac_model_learns_from_the_applied_action(cfg):
+    node = EdgeNode(cfg, controller="mrac")
+    node.step(0, _readings(1)[0], 0.0)
+    held = np.array([0.3, -0.3, 0.1, 0.0])
+    node.take_applied(1, held)
+    np.testing.assert_array_equal(node.controller.regressor[:, node.controller.order], held)
+
+
+def test_across_lost_readings_the_last_row_is_amended_up_to_a_bound(cfg):
+    from crl2rt.edge.applied import AMENDED, AS_CHOSEN, MAX_AMEND_GAP
+
+    node = EdgeNode(cfg)
+    phis = _readings(2)
+    node.step(0, phis[0], 0.0)
+    node.step(1, phis[1], 0.0)
+    held = np.full(4, 0.125)
+    # readings 2-4 lost: reading 5 says the plant held another action, so ACTION 1 never applied
+    assert node.take_applied(5, held) == AMENDED and node.amended_step == 1
+    node.step(5, phis[0], 0.0)
+    # past the bound the plant's watchdog may have put zero torque in between: the row stays,
+    # the history still takes what the plant integrated last
+    assert node.take_applied(6 + MAX_AMEND_GAP, np.zeros(4)) == AS_CHOSEN
+    assert node.counters.unapplied == 2
+    np.testing.assert_array_equal(node._last_action, np.zeros(4))

@@ -23,7 +23,8 @@ def _vec(name: str) -> bytes:
 
 def test_vectors_encode_byte_for_byte():
     assert wire.encode(wire.MsgType.SENSOR, 7, 1.5,
-                       messages.encode_sensor(42, 0.021, (0.1, -0.2, 0.3, -0.4))) == _vec("sensor")
+                       messages.encode_sensor(42, 0.021, (0.1, -0.2, 0.3, -0.4),
+                                              (0.5, 0.0, -0.25, 1.0))) == _vec("sensor")
     action = messages.encode_action(42, 3, 2, 1, (0.5, -0.5, 1.0, -1.0))
     assert wire.encode(wire.MsgType.ACTION, 8, 1.5005, action) == _vec("action")
     assert wire.encode(wire.MsgType.ACTION, 8, 1.5005, action, key=b"secret") == _vec("action_hmac")
@@ -34,7 +35,7 @@ def test_vectors_encode_byte_for_byte():
                        messages.encode_transitions(rows)) == _vec("transitions_dim2")
     assert wire.encode(wire.MsgType.WEIGHTS_CHUNK, 1, 3.0,
                        chunks.split(b"CRLW-demo-blob", 4, 8)[1]) == _vec("weights_chunk")
-    hello = {"protocol": 2, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
+    hello = {"protocol": 3, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
              "session": 1234567890123}
     assert wire.encode(wire.MsgType.HELLO, 1, 0.0, messages.encode_cold(hello)) == _vec("hello")
 
@@ -42,18 +43,22 @@ def test_vectors_encode_byte_for_byte():
 def test_vectors_decode_to_their_fields():
     header, payload = wire.decode(_vec("sensor"))
     assert (header.msg_type, header.seq, header.send_time) == (wire.MsgType.SENSOR, 7, 1.5)
-    assert messages.decode_sensor(payload) == (42, 0.021, (0.1, -0.2, 0.3, -0.4))
+    assert messages.decode_sensor(payload) == (42, 0.021, (0.1, -0.2, 0.3, -0.4),
+                                               (0.5, 0.0, -0.25, 1.0))
     _, payload = wire.decode(_vec("action_hmac"), key=b"secret")
     assert messages.decode_action(payload) == (42, 3, 2, 1, 0, (0.5, -0.5, 1.0, -1.0))
 
 
-@given(st.integers(0, 2**64 - 1), finite, st.tuples(finite, finite, finite, finite),
-       st.integers(1, 2**64 - 1), finite)
-def test_sensor_round_trip(step, t, phi, seq, send_time):
-    data = wire.encode(wire.MsgType.SENSOR, seq, send_time, messages.encode_sensor(step, t, phi))
+quad = st.tuples(finite, finite, finite, finite)
+
+
+@given(st.integers(0, 2**64 - 1), finite, quad, quad, st.integers(1, 2**64 - 1), finite)
+def test_sensor_round_trip(step, t, phi, applied, seq, send_time):
+    data = wire.encode(wire.MsgType.SENSOR, seq, send_time,
+                       messages.encode_sensor(step, t, phi, applied))
     header, payload = wire.decode(data)
     assert header.seq == seq and (header.send_time == send_time)
-    assert messages.decode_sensor(payload) == (step, t, phi)
+    assert messages.decode_sensor(payload) == (step, t, phi, applied)
 
 
 unit = st.floats(-1.0, 1.0)
@@ -129,7 +134,7 @@ def test_random_bytes_only_ever_raise_protocol_error(data):
 
 
 def test_bad_payloads_are_decode_errors():
-    for fn, payload in ((messages.decode_sensor, b"\0" * 47), (messages.decode_action, b"\0" * 49),
+    for fn, payload in ((messages.decode_sensor, b"\0" * 79), (messages.decode_action, b"\0" * 49),
                         (messages.decode_cold, b"\xc1"), (messages.decode_cold, b"\x01"),
                         (lambda p: messages.decode_transitions(p, 80), b"\x01\x00\x50\x00")):
         with pytest.raises(ProtocolError) as exc:

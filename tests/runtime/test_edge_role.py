@@ -74,8 +74,37 @@ def test_a_repeated_sensor_reading_gets_the_same_action_and_no_second_row():
     for k in (0, 1, 1, 2, 1):  # the plant re-sends SENSOR 1 (its ACTION was lost), then a late copy
         payload = messages.encode_sensor(k, k * 5e-4, (0.0, 0.0, 0.0, 0.0))
         role._on_sensor(plant, memoryview(payload), 0.0, time.perf_counter_ns)
-    assert role.rows["made"] == 3 and role.batched == 3
-    assert list(role.batch["step"][:3]) == [0, 1, 2]
+    assert role.rows["made"] == 3 and role.batch.count == 3
+    assert list(role.batch.rows["step"][:3]) == [0, 1, 2]
+
+
+def test_a_held_action_reported_by_the_plant_amends_the_row_and_the_state():
+    import time
+
+    from crl2rt.protocol import messages
+
+    role = _edge(max_age=0.0)
+    plant = role.peers.links["plant"]
+    sent = []
+    role.peers.send = lambda to, kind, payload, now: sent.append(messages.decode_action(payload))
+    phi = (0.0, 0.0, 0.0, 0.0)
+    role._on_sensor(plant, memoryview(messages.encode_sensor(0, 0.0, phi)), 0.0, time.perf_counter_ns)
+    role._on_sensor(plant, memoryview(messages.encode_sensor(1, 5e-4, phi, sent[0][5])), 0.0,
+                    time.perf_counter_ns)
+    chosen = role.batch.rows["action"][1].copy()  # step 1's row: in the residual's terms
+    # ACTION 1 missed its deadline: over step 1 the plant held ACTION 0's action
+    role._on_sensor(plant, memoryview(messages.encode_sensor(2, 1e-3, phi, sent[0][5])), 0.0,
+                    time.perf_counter_ns)
+    assert sent[1][5] != sent[0][5]
+    assert role.batch.amended == 1 and role.node.counters.unapplied == 1
+    amended = role.batch.rows["action"][1]
+    assert not np.allclose(amended, chosen)
+    np.testing.assert_allclose(amended, role.node.amended_action, atol=1e-7)
+    # the residual's terms: applied - base moved by exactly what the plant's action differs by
+    np.testing.assert_allclose(amended - chosen, np.subtract(sent[0][5], sent[1][5]), atol=1e-6)
+    newest_pair_action = role.node.state[7 * 8 + 4 : 8 * 8]  # Eq. 76: the last pair's a^n
+    np.testing.assert_allclose(newest_pair_action, sent[0][5], atol=1e-12)
+    assert role.report()["rows"]["amended"] == 1
 
 
 def test_a_damage_event_is_reported_with_its_step_and_what_ran_before_it():

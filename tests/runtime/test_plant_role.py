@@ -18,10 +18,11 @@ PLANT, EDGE = ("10.0.0.1", 9100), ("10.0.0.2", 9101)
 TICK_US = 20  # the manual clock advances this much on every reading
 
 
-def _run(steps: int, answer_after_us, reset_at=(), seen=None) -> tuple[PlantRole, list[np.ndarray]]:
+def _run(steps: int, answer_after_us, reset_at=(), seen=None,
+         applied=None) -> tuple[PlantRole, list[np.ndarray]]:
     """``answer_after_us(k)``: µs after SENSOR k the edge answers, or None for never; the ACTIONs
     for the steps in ``reset_at`` carry the reset flag (the edge saw damage); ``seen`` gets
-    (step, life time) of every SENSOR."""
+    (step, life time) of every SENSOR, and ``applied`` the applied action it reports."""
     cfg = load_config(condition="load1-60hz")
     net = MemoryNetwork()
     plant_peers = Peers("plant", cfg.hash(), PLANT, {"edge": EDGE}, endpoint=net.endpoint(PLANT))
@@ -35,9 +36,11 @@ def _run(steps: int, answer_after_us, reset_at=(), seen=None) -> tuple[PlantRole
         t[0] += TICK_US * 1e-6
         for _link, header, payload in edge.poll(t[0]):
             if header.msg_type == MsgType.SENSOR:
-                k, life_time, _ = messages.decode_sensor(payload)
+                k, life_time, _, action = messages.decode_sensor(payload)
                 if seen is not None:
                     seen.append((k, life_time))
+                if applied is not None:
+                    applied[k] = action
                 delay = answer_after_us(k)
                 if delay is not None:
                     due.append((t[0] + delay * 1e-6, k))
@@ -62,10 +65,13 @@ def test_every_deadline_met_when_the_edge_answers_in_time():
 
 def test_late_and_missing_actions_are_missed_deadlines_and_the_held_action_applies():
     late, missing = {10, 50, 51}, {20, 90}
-    role, _ = _run(120, lambda k: None if k in missing else 700 if k in late else 100)
+    reported = {}
+    role, _ = _run(120, lambda k: None if k in missing else 700 if k in late else 100,
+                   applied=reported)
     assert role.counters.missed_deadlines == len(late) + len(missing)
     assert role.counters.stale_actions == len(late)  # they came, after their tick
-    # the same physics as a plant fed action k-1 (held) on the missed steps
+    # the same physics as a plant fed action k-1 (held) on the missed steps, and each SENSOR
+    # k + 1 says which action step k integrated
     cfg = load_config(condition="load1-60hz")
     ref = Plant(cfg)
     held = np.zeros(4)
@@ -73,7 +79,9 @@ def test_late_and_missing_actions_are_missed_deadlines_and_the_held_action_appli
         if k not in late | missing:
             held = np.full(4, 0.01 * (k % 7))
         ref.step(held)
+        assert k == 119 or reported[k + 1] == tuple(held), k
     np.testing.assert_allclose(role.plant.phi, ref.phi, atol=1e-12)
+    assert reported[0] == (0.0,) * 4
 
 
 def test_runs_of_missed_deadlines_are_counted_by_length_and_a_reset_after_one_names_it():

@@ -3,6 +3,7 @@ corrupted accepted, learning goes on, deterministic for a seed."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from crl2rt.config import load_config
@@ -55,3 +56,35 @@ def test_under_loss_every_damage_is_one_plant_reset_and_one_new_life():
     assert r["missed_deadlines"] > 1000 and r["damage_events"] > 100
     assert r["plant_resets"] == r["damage_events"]  # none lost, none repeated
     assert r["lives"] - r["plant_resets"] in (0, 1)  # the first life; the last may not be seen
+
+
+def test_in_realtime_the_learner_gets_the_actions_the_plant_applied(monkeypatch):
+    # realtime pacing and 20 % loss: many ACTIONs miss their deadline and the plant holds the
+    # one before; many SENSORs are lost, so the next reading is often a few steps on. Every row
+    # the learner gets must carry the action the plant integrated over its step; the direct
+    # actor so that the row's action is the plant's action itself
+    from crl2rt.cloud.learner import Learner
+    from crl2rt.edge import transition as tr
+    from crl2rt.plant.simulator import Plant
+
+    cfg = load_config(condition="load1-60hz", overrides={"edge.actor_mode": "direct",
+                                                          "learner.critic_batch": 32})
+    integrated, rows = [], {}
+    plant_step, observe = Plant.step, Learner.observe
+
+    def step(self, action):
+        integrated.append(np.array(action, dtype=float))
+        return plant_step(self, action)
+
+    def seen(self, row):
+        rows[int(row[tr.STEP])] = row[-4:].copy()
+        return observe(self, row)
+
+    monkeypatch.setattr(Plant, "step", step)
+    monkeypatch.setattr(Learner, "observe", seen)
+    r = run_over_faults(cfg, "pid", 1500, FaultSpec.parse("loss=0.2"), fault_seed=2, pacing="realtime")
+    assert r["damage_events"] == 0 and len(integrated) == 1500  # no reset: one step per k
+    assert r["missed_deadlines"] > 100 and r["rows"]["amended"] > 50
+    assert len(rows) > 900
+    worst = max(np.abs(rows[k] - integrated[k]).max() for k in rows)
+    assert worst < 1e-6  # float32 on the wire

@@ -3,7 +3,8 @@
 Runs the node (paper schedule, weights installed, error shield off so that every actor slot
 runs the actor, collector frozen) for ``steps`` control
 steps on the fast plant and reports the per-stage table; the total is the node's step from
-sensor reading to action. The baseline, measured in the same run: the same actor weights
+sensor reading to action, with the plant's report of the action it applied taken first, as
+over the wire. The baseline, measured in the same run: the same actor weights
 evaluated by eager PyTorch (tensor from the NumPy state, forward under ``no_grad``, back to
 NumPy), alone and inside the full edge step. Without torch installed the baseline is skipped.
 """
@@ -58,11 +59,14 @@ def _closed_loop(node: EdgeNode, plant: Plant, steps: int, progress=None) -> Sta
     total = node.telemetry.index["total"]
     phi = plant.reset()
     node.reset(phi)
+    applied = np.zeros(4)  # what the plant integrated over the last step, as a SENSOR says
     with realtime_loop(node.cfg.edge.gc_freeze):
         for k in range(steps):
             t0 = clock()
+            node.take_applied(k, applied)
             action = node.step(k, phi, 0.0)
             node.telemetry.record(total, (clock() - t0) * 1e-9)
+            applied[:] = action
             phi = advance(plant, node, action, k)  # a damage event starts a new life
             if progress is not None and (k + 1) % 5000 == 0:
                 progress(5000)

@@ -117,7 +117,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     for name, c in report["links"].items():
         print(f"{name:<14} {c['sent']:8d} {c['received']:9d} {c['rejected']:9d} {c['lost']:6d}")
     t = report["transitions"]
-    print(f"transitions: {t['made']} made = {t['sent']} sent + {t['unsent']} unsent; "
+    dropped = f" + {t['dropped']} dropped" if t["dropped"] else ""
+    print(f"transitions: {t['made']} made = {t['sent']} sent + {t['unsent']} unsent{dropped} "
+          f"({t['amended']} amended to the action the plant held); "
           f"{t['received']} received, {t['not_received']} lost or rejected on the way, "
           f"{t['trained_on']} trained on: " + ("reconciled" if t["reconciled"] else "NOT reconciled"))
     print(f"run directory: {run_dir} (report.json, edge_steps.npz, cost.png, latency.png, logs)")

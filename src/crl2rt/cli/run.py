@@ -93,7 +93,8 @@ def _run_over_faults(cfg, args: argparse.Namespace) -> int:
     print(f"{args.condition} {args.controller} {mode} over faults ({args.faults}, {args.pacing}): "
           f"{args.steps} steps, last-quarter cost {r['cost_last_quarter']:.5f}, damage events "
           f"{r['damage_events']}, updates {r['updates']}, weights installed {r['weights_installed']}, "
-          f"SENSOR re-sends {r['sensor_resends']}, missed deadlines {r['missed_deadlines']}")
+          f"SENSOR re-sends {r['sensor_resends']}, missed deadlines {r['missed_deadlines']} "
+          f"({r['rows']['amended']} rows amended to the held action)")
     for name, c in r["links"].items():
         print(f"  {name:<12} sent {c['sent']:7d} received {c['received']:7d} rejected "
               f"{c['rejected']:6d} lost {c['lost']:6d}  {c['rejected_by_reason']}")

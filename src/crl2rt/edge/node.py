@@ -15,7 +15,9 @@ action for that step (``residual``) or scales it (``gain``); the transition row 
 the action in the actor's terms (the deviation from the controller's action, or the gain).
 New weights are validated by ``offer_weights`` off the per-step path and installed by one
 reference swap in the next classical slot (Eq. 37); the previous version is kept for
-``rollback``.
+``rollback``. Over the wire the plant reports the action it applied over each step; where it
+held an older one (a missed deadline), ``take_applied`` puts that one into the state history and
+the controller's model and gives the last row's action amended to it.
 
 Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
 with the ``timer`` the entry point passes (``time.perf_counter_ns``) or not at all. After
@@ -38,6 +40,7 @@ from crl2rt.control.cost import damage_limit_rad, is_damage, tracking_cost
 from crl2rt.control.cpg import CPG
 from crl2rt.control.state import StateBuilder
 from crl2rt.edge import transition as tr
+from crl2rt.edge.applied import AS_CHOSEN, INVALID, MAX_AMEND_GAP, amend_applied
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import ConfigError, WeightBlobError
 
@@ -98,6 +101,8 @@ class EdgeCounters:
     installs: int = 0
     rollbacks: int = 0
     rejected_blobs: int = 0
+    unapplied: int = 0  # steps whose action the plant did not apply (it held an older one)
+    bad_applied: int = 0  # applied actions reported that were no valid action (ignored)
 
 
 class EdgeNode:
@@ -137,9 +142,12 @@ class EdgeNode:
         self.transition = np.zeros(self.layout.width)
         self.state = self.transition[self.layout.state]  # s_k, a view into the row
         self.action = np.zeros(tr.N_ACTIONS)
-        self._base = np.zeros(tr.N_ACTIONS)  # the classical controller's own action this step
+        # rows: the last action chosen, the classical controller's own action this step
+        # (base), and take_applied's amended action for the row of ``amended_step``
+        self._held = np.zeros((3, tr.N_ACTIONS))
+        self._last_action, self._base, self.amended_action = self._held
+        self.amended_step = -1
         self._row_action = self.transition[self.layout.action]
-        self._last_action = np.zeros(tr.N_ACTIONS)
         self._phi = np.zeros(tr.N_ACTIONS)
         self._rng = np.random.default_rng(cfg.seed if seed is None else seed)
         self._offsets = np.zeros((TICP_BLOCK, tr.N_ACTIONS))
@@ -241,6 +249,32 @@ class EdgeNode:
         self.counters.installs += 1
 
     # -- the step ---------------------------------------------------------------------------
+    def take_applied(self, step_index: int, applied) -> int:
+        """The plant's word on the action it integrated over the step before reading
+        ``step_index`` (the SENSOR's applied action), before ``step`` takes that reading.
+
+        After a missed deadline the plant held an older action. The state history (Eq. 76's
+        a^n) and the controller's model (MRAC's regressor) then take the applied one, and the
+        code says what the row of the node's last step (``amended_step``) should become:
+        AS_CHOSEN (keep it), AMENDED (``amended_action``, in the row's terms), UNWRITABLE (drop
+        the row) or INVALID (not an action in [-1, 1]: ignored, counted). A stale reading, or
+        the first of a life, is AS_CHOSEN: there is nothing of this life to amend.
+        """
+        if step_index < self._next or self._next == self._origin:
+            return AS_CHOSEN
+        code = amend_applied(applied, self._held, self._mode)
+        if code == INVALID:
+            self.counters.bad_applied += 1
+            return code
+        if code != AS_CHOSEN:
+            self.counters.unapplied += 1
+            self.controller.observe(self._last_action)
+        # the last step's action was never applied if something else was held after it (the
+        # plant only changes its action for an ACTION on time); past MAX_AMEND_GAP readings
+        # lost, the plant's watchdog may have put zero torque in between: the row stays
+        self.amended_step = self._next - 1
+        return code if step_index - self.amended_step <= MAX_AMEND_GAP else AS_CHOSEN
+
     def step(self, step_index: int, phi: np.ndarray, now: float) -> np.ndarray:
         """Choose the action for sensor step ``step_index``; the row is in ``self.transition``."""
         c = self.counters

@@ -2,7 +2,9 @@
 
 Hot (every step, fixed size, checked exactly):
 
-    SENSOR        <Q d 4d           step, life time (s), flap angles phi_1..4 (rad)      48 B
+    SENSOR        <Q d 4d 4d        step, life time (s), flap angles phi_1..4 (rad), the  80 B
+                                    action a_1..4 the plant applied over the step that
+                                    ended at this reading (zeros on a life's first)
     ACTION        <Q I B B H 4d     step, weight version, mode, source, flags, a_1..4    48 B
     TRANSITIONS   <H H, rows        count, state_dim, then ``count`` rows of
                   <Q I B B f, (state_dim + 4)f   step, version, source, damage, cost,
@@ -24,7 +26,7 @@ import numpy as np
 from crl2rt.edge import transition as tr
 from crl2rt.errors import ProtocolError
 
-SENSOR = struct.Struct("<Qd4d")
+SENSOR = struct.Struct("<Qd4d4d")
 ACTION = struct.Struct("<QIBBH4d")
 ACTION_RESET = 1  # ACTION flags bit 0: the edge saw damage, restart the plant from rest
 BATCH = struct.Struct("<HH")
@@ -46,14 +48,21 @@ def _exact(payload: memoryview | bytes, size: int, what: str) -> None:
         raise ProtocolError("decode", f"{what} payload is {len(payload)} bytes, expected {size}")
 
 
-def encode_sensor(step: int, life_time: float, phi) -> bytes:
-    return SENSOR.pack(step, life_time, phi[0], phi[1], phi[2], phi[3])
+Quad = tuple[float, float, float, float]
+NO_ACTION = (0.0, 0.0, 0.0, 0.0)
 
 
-def decode_sensor(payload) -> tuple[int, float, tuple[float, float, float, float]]:
+def encode_sensor(step: int, life_time: float, phi, applied=NO_ACTION) -> bytes:
+    """Reading ``step``: its life time, the flap angles, and the action the plant integrated
+    over the step before it (the edge's ACTION, or the held one after a missed deadline)."""
+    return SENSOR.pack(step, life_time, phi[0], phi[1], phi[2], phi[3],
+                       applied[0], applied[1], applied[2], applied[3])
+
+
+def decode_sensor(payload) -> tuple[int, float, Quad, Quad]:
     _exact(payload, SENSOR.size, "SENSOR")
-    step, t, p0, p1, p2, p3 = SENSOR.unpack_from(payload)
-    return step, t, (p0, p1, p2, p3)
+    step, t, p0, p1, p2, p3, a0, a1, a2, a3 = SENSOR.unpack_from(payload)
+    return step, t, (p0, p1, p2, p3), (a0, a1, a2, a3)
 
 
 def encode_action(step: int, version: int, mode: int, source: int, action, flags: int = 0) -> bytes:

@@ -2,7 +2,7 @@
 
     offset size type  field
     0      4    4s    magic b"CRL2"
-    4      1    u8    protocol version (1)
+    4      1    u8    protocol version (``VERSION``)
     5      1    u8    message type (``MsgType``)
     6      2    u16   flags (bit 0: an HMAC tag follows the payload)
     8      8    u64   sequence number, per sender and stream, starting at 1
@@ -28,7 +28,8 @@ import zlib
 from crl2rt.errors import ProtocolError
 
 MAGIC = b"CRL2"
-VERSION = 2  # 2: SENSOR carries the time since the life began (1: since the run began)
+VERSION = 3  # 3: SENSOR carries the action applied over the step before it
+# 2: SENSOR carries the time since the life began (1: since the run began)
 HEADER = struct.Struct("<4sBBHQdII")
 HEADER_SIZE = HEADER.size  # 32
 TAG_SIZE = 16

@@ -209,12 +209,18 @@ def build_report(run_dir: Path) -> dict[str, Any]:
 
 
 def account_transitions(edge: dict, cloud: dict) -> dict[str, Any]:
-    """Every transition row: made by the edge = sent + unsent (no cloud link yet); sent =
-    received by the cloud + not received (in TRANSITIONS datagrams lost or rejected: the link
-    counters give those by reason; a corrupted datagram's rows cannot be counted by the cloud,
-    so rows are split no further); received = trained on (observed by the learner's replay)."""
-    made, sent, unsent = edge["rows"]["made"], edge["transitions_sent"], edge["rows"]["unsent"]
+    """Every transition row: made by the edge = sent + unsent (no cloud link yet) + dropped (the
+    plant held another action over its step, which the row could not express; ``amended`` rows
+    were rewritten to it and sent); sent = received by the cloud + not received (in TRANSITIONS
+    datagrams lost or rejected: the link counters give those by reason; a corrupted datagram's
+    rows cannot be counted by the cloud, so rows are split no further); received = trained on
+    (observed by the learner's replay)."""
+    rows = edge["rows"]
+    made, sent, unsent = rows["made"], edge["transitions_sent"], rows["unsent"]
+    dropped = rows.get("dropped", 0)
     received, trained = cloud["rows"], cloud["trained_on"]
-    return {"made": made, "sent": sent, "unsent": unsent, "received": received,
+    return {"made": made, "sent": sent, "unsent": unsent, "dropped": dropped,
+            "amended": rows.get("amended", 0), "received": received,
             "not_received": sent - received, "trained_on": trained,
-            "reconciled": made == sent + unsent and received == trained and 0 <= received <= sent}
+            "reconciled": (made == sent + unsent + dropped and received == trained
+                           and 0 <= received <= sent)}

@@ -1,16 +1,19 @@
 """The edge role: the edge node behind the wire.
 
-Per SENSOR from the plant: unpack, ``EdgeNode.step``, ACTION back (flagged reset after a
-damage event), then the transition row packed into the current TRANSITIONS batch (sent to
-the cloud when full). Between steps: weight chunks from the cloud are reassembled and offered
-to the node (validated there, installed in its next classical slot), and a HEARTBEAT carrying
-the installed version goes to the cloud every ``heartbeat_s``. All per-stage times go into the
-node's telemetry. The cloud (which heartbeats every 10 ms) silent for ``cloud_timeout_s``
-(40 ms, 80 control cycles, after it was first heard), or the installed weights older than
-``weights_max_age_s`` (10 s) with no newer version in: classical only, said in the status and
-counted by reason, until the cloud is heard again and fresh weights are installed. The plant
-needs no cloud to be controlled. Each damage event is reported with its step, the weight
-version, the source of that step and how many of the steps before it the actor had.
+Per SENSOR from the plant: unpack, the action the plant applied over the step before it
+given to the node (``take_applied``: after a missed deadline the held action, which also
+amends the last row), ``EdgeNode.step``, ACTION back (flagged reset after a damage event),
+then the transition row packed into the current TRANSITIONS batch (sent to the cloud once
+full and the next row has arrived, edge/batch.py). Between steps: weight chunks from the cloud
+are reassembled and offered to the node (validated there, installed in its next classical
+slot), and a HEARTBEAT carrying the installed version goes to the cloud every ``heartbeat_s``.
+All per-stage times go into the node's telemetry. The cloud (which heartbeats every 10 ms)
+silent for ``cloud_timeout_s`` (40 ms, 80 control cycles, after it was first heard), or the
+installed weights older than ``weights_max_age_s`` (10 s) with no newer version in: classical
+only, said in the status and counted by reason, until the cloud is heard again and fresh
+weights are installed. The plant needs no cloud to be controlled. Each damage event is reported
+with its step, the weight version, the source of that step and how many of the steps before it
+the actor had.
 """
 
 from __future__ import annotations
@@ -24,11 +27,12 @@ import numpy as np
 from crl2rt.config import Config
 from crl2rt.edge import lives
 from crl2rt.edge import transition as tr
+from crl2rt.edge.batch import RowBatch
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.errors import ProtocolError, WeightBlobError
 from crl2rt.protocol import chunks, messages
-from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE, MsgType
+from crl2rt.protocol.wire import MsgType
 from crl2rt.runtime.peers import Peers
 
 MODE_CODES = messages.MODE_CODES
@@ -48,9 +52,7 @@ class EdgeRole:
         self.node.warm_up()  # compile the kernels now, not on the first control step
         self.classical_only = classical_only
         self.layout = self.node.layout
-        per = messages.rows_per_datagram(cfg.task.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)
-        self.batch = np.zeros(per, dtype=messages.row_dtype(cfg.task.state_dim))
-        self.batched = 0
+        self.batch = RowBatch(self.layout)
         self.reassembler = chunks.Reassembler()
         self.heartbeat_s, self.cloud_timeout_s = heartbeat_s, cloud_timeout_s
         self.phi = np.zeros(4)
@@ -82,7 +84,7 @@ class EdgeRole:
         tel, st = self.node.telemetry, self._st
         t0 = clock_ns()
         try:
-            step, life_time, phi = messages.decode_sensor(payload)
+            step, life_time, phi, applied = messages.decode_sensor(payload)
         except ProtocolError as exc:
             link.rx.reject(exc.reason)
             return
@@ -95,6 +97,9 @@ class EdgeRole:
             return
         if verdict == lives.START:
             node.reset(self.phi, step)  # a (new) life starts at this reading
+        code = node.take_applied(step, applied)
+        if code > 0:  # the plant held an older action over the last step
+            self.batch.amend_last(node.amended_step, code, node.amended_action)
         t1 = clock_ns()
         steps_before = node.counters.steps
         action = node.step(step, self.phi, now)
@@ -113,10 +118,9 @@ class EdgeRole:
                 if len(self.damage_events) < MAX_EVENTS:
                     self._record_damage(step, row)
             self.rows["made"] += 1
-            messages.pack_row(row, self.layout, self.batch[self.batched])
-            self.batched += 1
-            if self.batched == len(self.batch):
+            if self.batch.full:
                 self._flush(now)
+            self.batch.add(row)
             if self.logged < len(self.log_cost):
                 i = self.logged
                 self.log_cost[i], self.log_source[i] = row[tr.COST], row[tr.SOURCE]
@@ -141,13 +145,15 @@ class EdgeRole:
             "shielded_so_far": self.node.counters.shielded})
 
     def _flush(self, now: float) -> None:
-        if self.batched and "cloud" in self.peers.links and self.peers.links["cloud"].ready:
-            self.peers.send("cloud", MsgType.TRANSITIONS,
-                            messages.encode_transitions(self.batch[: self.batched]), now)
-            self.transitions_sent += self.batched
+        taken = self.batch.take()
+        if taken is None:
+            return
+        payload, n = taken
+        if "cloud" in self.peers.links and self.peers.links["cloud"].ready:
+            self.peers.send("cloud", MsgType.TRANSITIONS, payload, now)
+            self.transitions_sent += n
         else:
-            self.rows["unsent"] += self.batched  # no cloud (yet): counted, not silently gone
-        self.batched = 0
+            self.rows["unsent"] += n  # no cloud (yet): counted, not silently gone
 
     # -- between steps ----------------------------------------------------------------------
     def _on_chunk(self, link, payload) -> None:
@@ -240,7 +246,8 @@ class EdgeRole:
                 "damage_events": self.damage_events,
                 "lives": {"started": self.lives.lives, "reset_asked_again": self.lives.awaited},
                 "total_histogram": tel.histogram(tel.index["total"]),
-                "transitions_sent": self.transitions_sent, "rows": dict(self.rows),
+                "transitions_sent": self.transitions_sent,
+                "rows": {**self.rows, "amended": self.batch.amended, "dropped": self.batch.dropped},
                 "weights": {"superseded": self.reassembler.superseded,
                             "chunk_rejects": dict(self.reassembler.rejected),
                             "blob_rejects": self.rejected_blobs},

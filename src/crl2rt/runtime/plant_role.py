@@ -6,7 +6,8 @@ realtime: a 2000 Hz wall clock. The ACTION for step k must arrive before the tic
 step k; the plant integrates step k as soon as it does (the physics is the same, the 40 µs
 integration leaves the critical path) and sends SENSOR k+1 on the tick. An ACTION not in by
 then is a missed deadline: the plant integrates with the held action (zero-order hold), or zero
-torque (the safe action) if the edge has been silent for ``watchdog_s``. A tick that starts
+torque (the safe action) if the edge has been silent for ``watchdog_s``. Each SENSOR carries
+the action integrated over the step before it, so the edge learns from what was applied. A tick that starts
 more than a period late is an overrun. Runs of consecutive missed deadlines (the plant open
 loop for that long) are counted by length, and those of ``BURST_STEPS`` or more are logged
 with their first step; a reset (damage) within ``STALL_WINDOW`` steps of the end of one is
@@ -73,7 +74,8 @@ class PlantRole:
         self._last_burst: dict | None = None
         self.reset_events: list[dict] = []  # the first MAX_EVENTS resets, with the run before
         self.k = 0
-        self.action = np.zeros(4)
+        self.action = np.zeros(4)  # the action held (ACTION k's, once it is in)
+        self.applied = np.zeros(4)  # the action the last step integrated
         self._action_step = -1  # the step the held action was computed for
         self._reset_next = False
         self._life_start = 0  # the step the current life began at
@@ -84,13 +86,16 @@ class PlantRole:
     def _send_sensor(self, now: float) -> None:
         phi = self.plant.phi
         life_time = (self.k - self._life_start) * self.cfg.sim.dt
-        self.peers.send("edge", MsgType.SENSOR, messages.encode_sensor(self.k, life_time, phi), now)
+        self.peers.send("edge", MsgType.SENSOR,
+                        messages.encode_sensor(self.k, life_time, phi, self.applied), now)
         self._last_sent = now
 
     def _integrate(self) -> None:
         if self._reset_next:  # the edge saw damage: a new life starts from rest
             self._reset_next = False
             self.plant.reset()
+            self.action[:] = 0.0  # a new life starts from rest, with no action held
+            self.applied[:] = 0.0
             self.counters.resets += 1
             burst = self._recent_burst()
             self.counters.resets_after_stall += burst is not None
@@ -106,6 +111,7 @@ class PlantRole:
             self.counters.bad_actions += 1
             self.action[:] = 0.0
             self.plant.step(self.action)
+        self.applied[:] = self.action  # what step k integrated, reported in SENSOR k+1
         self.k += 1
         self.counters.steps += 1
 

@@ -11,7 +11,8 @@ order hold); a reset flag restarts it from rest; the learner trains on the rows 
 and publishes weight chunks, re-sent every ``resend_steps`` until the edge's heartbeat reports
 the version installed. Pacing as the plant role's: ``lockstep`` (SENSOR k re-sent until ACTION
 k arrives: every applied action is the one the edge chose, the default) or ``realtime`` (a lost
-ACTION leaves the held one: a missed deadline). Deterministic for a seed. Costs are recorded per
+ACTION leaves the held one: a missed deadline, which the next SENSOR reports, so that the
+edge amends that step's row to the action applied). Deterministic for a seed. Costs are recorded per
 row the edge made (in realtime pacing a step whose reading was lost has none).
 """
 
@@ -24,6 +25,7 @@ import numpy as np
 from crl2rt.config import Config
 from crl2rt.edge import lives
 from crl2rt.edge import transition as tr
+from crl2rt.edge.batch import RowBatch
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.errors import ProtocolError, WeightBlobError
@@ -31,7 +33,7 @@ from crl2rt.plant.simulator import Plant
 from crl2rt.protocol import chunks, messages
 from crl2rt.protocol.faults import FaultInjector, FaultSpec
 from crl2rt.protocol.link import Receiver, Sender
-from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE, MsgType
+from crl2rt.protocol.wire import MsgType
 
 MODE_CODES = messages.MODE_CODES
 
@@ -89,9 +91,7 @@ class WireSim:
         names = ("plant->edge", "edge->plant", "edge->cloud", "cloud->edge")
         self.links = {n: SimLink(faults, fault_seed * 10 + i) for i, n in enumerate(names)}
         self.sensor, self.action, self.up, self.down = (self.links[n] for n in names)
-        per = messages.rows_per_datagram(cfg.task.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)
-        self.batch = np.zeros(per, dtype=messages.row_dtype(cfg.task.state_dim))
-        self.batched = 0
+        self.batch = RowBatch(self.node.layout)
         self.reassembler = chunks.Reassembler()
         self.costs = np.full(steps, np.nan)
         self.rows = {"made": 0, "sent": 0, "received": 0}
@@ -109,7 +109,7 @@ class WireSim:
         node = self.node
         for _t, payload in self.sensor.recv(now):
             try:
-                j, life_time, reading = messages.decode_sensor(payload)
+                j, life_time, reading, applied = messages.decode_sensor(payload)
             except ProtocolError as exc:
                 self.sensor.rx.reject(exc.reason)
                 continue
@@ -120,6 +120,9 @@ class WireSim:
                 continue
             if verdict == lives.START:
                 node.reset(np.asarray(reading), j)
+            code = node.take_applied(j, applied)
+            if code > 0:  # the plant held an older action over the last step
+                self.batch.amend_last(node.amended_step, code, node.amended_action)
             before = node.counters.steps
             act = node.step(j, np.asarray(reading), now)
             if node.counters.steps == before:  # a repeated reading: the same ACTION again
@@ -138,12 +141,11 @@ class WireSim:
                 self.costs[j] = row[tr.COST]
             self.rows["made"] += 1
             if self.learner is not None:
-                messages.pack_row(row, node.layout, self.batch[self.batched])
-                self.batched += 1
-                if self.batched == len(self.batch):
-                    self.up.send(MsgType.TRANSITIONS, messages.encode_transitions(self.batch), now)
-                    self.rows["sent"] += self.batched
-                    self.batched = 0
+                if self.batch.full:
+                    payload, n = self.batch.take()
+                    self.up.send(MsgType.TRANSITIONS, payload, now)
+                    self.rows["sent"] += n
+                self.batch.add(row)
         for _t, payload in self.down.recv(now):  # weight chunks
             try:
                 done = self.reassembler.add(payload)
@@ -225,7 +227,7 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
         for k in range(steps):
             while True:
                 life_time = (k - sim.life_start) * dt
-                sim.sensor.send(MsgType.SENSOR, messages.encode_sensor(k, life_time, phi), now)
+                sim.sensor.send(MsgType.SENSOR, messages.encode_sensor(k, life_time, phi, held), now)
                 sim.edge(now)
                 beat = now >= next_beat
                 if beat:
@@ -243,6 +245,7 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
                 missed, reset = missed + 1, sim.reset_owed  # realtime: the held action
             if reset:
                 phi, sim.reset_owed, sim.life_start = plant.reset(), False, k + 1
+                held[:] = 0.0  # a new life starts from rest, with no action held
                 plant_resets += 1
             else:
                 phi = plant.step(held)
@@ -253,7 +256,8 @@ def run_over_faults(cfg: Config, controller: str, steps: int, faults: FaultSpec 
             "faults": None if faults is None else vars(faults),
             "cost_last_quarter": float(q.mean()) if len(q) else None,
             "damage_events": sim.node.counters.damage, "plant_resets": plant_resets,
-            "lives": sim.lives.lives, "rows": sim.rows,
+            "lives": sim.lives.lives,
+            "rows": {**sim.rows, "amended": sim.batch.amended, "dropped": sim.batch.dropped},
             "missed_deadlines": missed, "sensor_resends": resends, "sim_time_s": now,
             "updates": sim.learner.counters.updates if sim.learner else 0,
             "weights_installed": sim.node.counters.installs,

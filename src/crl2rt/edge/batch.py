@@ -1,0 +1,55 @@
+"""The edge's outgoing transition rows: TRANSITIONS batches, the newest row held back a reading.
+
+A row's action is only known to be the one the plant integrated once the next reading says so
+(the SENSOR's applied action, ``EdgeNode.take_applied``). So a full batch goes out when the row
+after it arrives, not when its own last row is packed, and until then ``amend_last`` can rewrite
+that row's action to the applied one, or drop the row when its terms cannot express it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crl2rt.edge import transition as tr
+from crl2rt.edge.applied import AMENDED, UNWRITABLE
+from crl2rt.protocol import messages
+from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE
+
+
+class RowBatch:
+    """Wire rows for one TRANSITIONS datagram, as many as fit in a tagged datagram."""
+
+    def __init__(self, layout: tr.TransitionLayout) -> None:
+        self.layout = layout
+        per = messages.rows_per_datagram(layout.state_dim, MAX_DATAGRAM - HEADER_SIZE - TAG_SIZE)
+        self.rows = np.zeros(per, dtype=messages.row_dtype(layout.state_dim))
+        self.count = 0
+        self.amended = 0  # rows whose action was rewritten to the one the plant applied
+        self.dropped = 0  # rows dropped: the applied action could not be written in their terms
+
+    @property
+    def full(self) -> bool:
+        return self.count == len(self.rows)
+
+    def add(self, row: np.ndarray) -> None:
+        """Pack the edge's float64 row; the caller sends ``take()`` first when ``full``."""
+        messages.pack_row(row, self.layout, self.rows[self.count])
+        self.count += 1
+
+    def amend_last(self, step: int, code: int, action: np.ndarray) -> None:
+        """Apply a ``take_applied`` code to the row of ``step``, if it is the newest held."""
+        if not self.count or int(self.rows["step"][self.count - 1]) != step:
+            return
+        if code == AMENDED:
+            self.rows["action"][self.count - 1] = action
+            self.amended += 1
+        elif code == UNWRITABLE:
+            self.count -= 1
+            self.dropped += 1
+
+    def take(self) -> tuple[bytes, int] | None:
+        """The rows held as one TRANSITIONS payload and their number (None if there are none)."""
+        if not self.count:
+            return None
+        n, self.count = self.count, 0
+        return messages.encode_transitions(self.rows[:n]), n
