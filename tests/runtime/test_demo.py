@@ -15,8 +15,11 @@ pytest.importorskip("torch")
 
 @pytest.mark.slow
 def test_three_processes_run_lockstep_and_the_counters_reconcile(tmp_path):
-    # publish often so a few thousand steps see several weight versions installed
-    report = run_demo(5000, tmp_path / "demo", sets=["runner.publish_every=5"])
+    # publish often so a few thousand steps see several weight versions installed; the trainer
+    # at its default nice 10 gets next to no CPU when something else keeps both cores busy
+    # (a run beside this suite installed no weights in its 5000 steps), so here it runs at 0
+    report = run_demo(5000, tmp_path / "demo", sets=["runner.publish_every=5"],
+                      cloud_args=("--nice", "0"))
     assert report["exit_codes"] == {"plant": 0, "edge": 0, "cloud": 0}
     assert report["steps"] == 5000
     assert report["weights_installed"] >= 1
