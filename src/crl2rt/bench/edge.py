@@ -85,6 +85,22 @@ def _infer_us(actor, weights: ActorWeights, states: np.ndarray) -> np.ndarray:
     return times * 1e-3
 
 
+def _take_applied_us(node: EdgeNode, calls: int) -> float:
+    """Median µs of ``take_applied`` on the common path (the plant applied the action chosen),
+    with the applied action a tuple as ``decode_sensor`` gives it; timed in blocks of 100."""
+    clock = time.perf_counter_ns
+    node.reset(np.zeros(4))
+    applied = tuple(float(a) for a in node.step(0, np.zeros(4), 0.0))
+    blocks = np.empty(max(1, calls // 100))
+    with realtime_loop():
+        for b in range(len(blocks)):
+            t0 = clock()
+            for _ in range(100):
+                node.take_applied(1, applied)
+            blocks[b] = (clock() - t0) / 100
+    return float(np.median(blocks)) * 1e-3
+
+
 def _torch_available() -> bool:
     try:
         import torch  # noqa: F401
@@ -125,6 +141,7 @@ def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "p
         "vs_paper_slowest": PAPER_SLOWEST_US / stages["total"]["p999_us"],
         "numpy_infer_us": float(np.median(numpy_us)),
         "numpy_infer_p99_us": float(np.percentile(numpy_us, 99)),
+        "take_applied_us": _take_applied_us(make(), infer_calls),
         "torch_infer_us": None, "numpy_vs_torch": None, "torch_edge_total_median_us": None,
         "counters": vars(node.counters).copy(), "targets": TARGETS,
     }

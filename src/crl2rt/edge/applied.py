@@ -26,8 +26,8 @@ def amend_applied(applied, held: np.ndarray, mode: int) -> int:
     [the action the node chose, the controller's own action (base), the row's action to
     write]. Overwrite the first with ``applied`` and write it in the row's terms (``mode``:
     0 direct, 1 residual, 2 gain) into the third; return a ``take_applied`` code (INVALID, and
-    nothing written, for a value not in [-1, 1]). One array argument: a numba call costs about
-    0.15 µs per array it unboxes, and this runs on every reading."""
+    nothing written, for a value not in [-1, 1]). One array argument, not five: numba unboxes
+    every array argument on each call, and this runs on every reading."""
     same = True
     for i in range(4):
         v = applied[i]
