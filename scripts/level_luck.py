@@ -22,9 +22,9 @@ import numpy as np
 
 from crl2rt.cloud.difficulty import LevelExponent, RowLevel
 from crl2rt.config import load_config
-from crl2rt.edge import transition as tr
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
+from crl2rt.protocol import rows as tr
 from crl2rt.runtime.classical import advance
 
 CELLS = ("load1-20hz:pid", "load1-60hz:pid", "load2-40hz:pid", "load1-40hz:apid",

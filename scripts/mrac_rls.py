@@ -17,8 +17,8 @@ import numpy as np
 
 from crl2rt.config import load_config
 from crl2rt.edge.node import EdgeNode
-from crl2rt.edge.transition import COST
 from crl2rt.plant.simulator import Plant
+from crl2rt.protocol.rows import COST
 from crl2rt.runtime.classical import advance
 
 

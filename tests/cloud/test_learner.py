@@ -10,7 +10,7 @@ torch = pytest.importorskip("torch")
 from crl2rt.cloud import checkpoint  # noqa: E402
 from crl2rt.cloud.learner import Learner  # noqa: E402
 from crl2rt.cloud.replay import ReplayBuffer  # noqa: E402
-from crl2rt.edge import transition as tr  # noqa: E402
+from crl2rt.protocol import rows as tr  # noqa: E402
 
 
 def _row(layout, step, cost, damage=0.0, value=None):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from crl2rt.edge import transition as tr
 from crl2rt.edge.applied import AMENDED, AS_CHOSEN, UNWRITABLE
 from crl2rt.edge.batch import RowBatch
 from crl2rt.protocol import messages
+from crl2rt.protocol import rows as tr
 
 LAYOUT = tr.TransitionLayout(80)
 

@@ -11,10 +11,10 @@ import pytest
 from crl2rt.control.actor import NumpyActor, decode_blob, encode_blob, xavier_weights
 from crl2rt.control.controllers import make_controller
 from crl2rt.control.cpg import CPG
-from crl2rt.edge import transition as tr
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.errors import ConfigError, WeightBlobError
+from crl2rt.protocol import rows as tr
 
 
 @pytest.fixture

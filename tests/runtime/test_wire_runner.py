@@ -64,8 +64,8 @@ def test_in_realtime_the_learner_gets_the_actions_the_plant_applied(monkeypatch)
     # the learner gets must carry the action the plant integrated over its step; the direct
     # actor so that the row's action is the plant's action itself
     from crl2rt.cloud.learner import Learner
-    from crl2rt.edge import transition as tr
     from crl2rt.plant.simulator import Plant
+    from crl2rt.protocol import rows as tr
 
     cfg = load_config(condition="load1-60hz", overrides={"edge.actor_mode": "direct",
                                                           "learner.critic_batch": 32})

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from crl2rt.config import load_config
-from crl2rt.edge import transition as tr
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
+from crl2rt.protocol import rows as tr
 
 
 def transition_rows(cfg, n: int, step_times: np.ndarray | None = None) -> np.ndarray:

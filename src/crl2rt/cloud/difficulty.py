@@ -27,7 +27,7 @@ import numpy as np
 
 from crl2rt.config import Config
 from crl2rt.control.state import PAIR
-from crl2rt.edge import transition as tr
+from crl2rt.protocol import rows as tr
 
 MIN_GROUPS = 2
 P_MAX = 3.0

@@ -32,9 +32,9 @@ from crl2rt.cloud.lion import ForeachLion
 from crl2rt.cloud.networks import build_actor, build_critic, export_actor
 from crl2rt.cloud.replay import ReplayBuffer
 from crl2rt.config import Config
-from crl2rt.edge import transition as tr
 from crl2rt.errors import ConfigError
 from crl2rt.paper import CONTROLLERS
+from crl2rt.protocol import rows as tr
 
 
 def resolve_device(name: str) -> torch.device:
@@ -99,7 +99,7 @@ class Learner:
 
     # -- data -------------------------------------------------------------------------------
     def observe(self, row: np.ndarray) -> None:
-        """One edge transition row (edge/transition.py); runs the composer at segment ends."""
+        """One edge transition row (protocol/rows.py); runs the composer at segment ends."""
         c = self.counters
         if self.replay.observe(row):
             c.tuples += 1

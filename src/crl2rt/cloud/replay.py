@@ -1,6 +1,6 @@
 """The replay buffer of SARSA tuples (s, a, r, s', a', done), preallocated, on the learner's device.
 
-Built from the edge's transition rows (``edge/transition.py``): consecutive rows k, k+1 of one
+Built from the edge's transition rows (``protocol/rows.py``): consecutive rows k, k+1 of one
 life make the tuple (s_k, a_k, r_k = c_{k+1}, s_{k+1}, a_{k+1}) whichever controller acted
 (Eq. 41: the next action actually taken), ``done`` when row k+1 flags damage. A row after a
 gap or after a damage reset starts a new chain. A ring of ``capacity`` tuples (2000, the
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from crl2rt.edge import transition as tr
+from crl2rt.protocol import rows as tr
 
 
 class ReplayBuffer:

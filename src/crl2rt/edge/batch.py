@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from crl2rt.edge import transition as tr
 from crl2rt.edge.applied import AMENDED, UNWRITABLE
 from crl2rt.protocol import messages
+from crl2rt.protocol import rows as tr
 from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM, TAG_SIZE
 
 

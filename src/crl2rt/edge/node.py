@@ -39,10 +39,10 @@ from crl2rt.control.controllers import Controller, make_controller
 from crl2rt.control.cost import damage_limit_rad, is_damage, tracking_cost
 from crl2rt.control.cpg import CPG
 from crl2rt.control.state import StateBuilder
-from crl2rt.edge import transition as tr
 from crl2rt.edge.applied import AS_CHOSEN, INVALID, MAX_AMEND_GAP, amend_applied
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import ConfigError, WeightBlobError
+from crl2rt.protocol import rows as tr
 
 TICP_BLOCK = 4096  # perturbation offsets drawn per refill
 MAX_SKIP = 2000  # readings lost in a row beyond which the node restarts the life (1 s at 2 kHz)

@@ -23,8 +23,8 @@ import struct
 import msgpack
 import numpy as np
 
-from crl2rt.edge import transition as tr
 from crl2rt.errors import ProtocolError
+from crl2rt.protocol import rows as tr
 
 SENSOR = struct.Struct("<Qd4d4d")
 ACTION = struct.Struct("<QIBBH4d")
@@ -116,7 +116,7 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
 
 
 def pack_row(flat: np.ndarray, layout: tr.TransitionLayout, out: np.ndarray) -> None:
-    """The edge's float64 transition row (edge/transition.py) into one wire row."""
+    """The edge's float64 transition row (protocol/rows.py) into one wire row."""
     out["step"] = int(flat[tr.STEP])
     out["version"] = int(flat[tr.VERSION])
     out["source"] = int(flat[tr.SOURCE])

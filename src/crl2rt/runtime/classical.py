@@ -14,8 +14,8 @@ import numpy as np
 
 from crl2rt.config import Config
 from crl2rt.edge.node import EdgeNode
-from crl2rt.edge.transition import COST, DAMAGE
 from crl2rt.plant.simulator import Plant
+from crl2rt.protocol.rows import COST, DAMAGE
 
 
 @dataclass

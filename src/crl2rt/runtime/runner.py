@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from crl2rt.config import Config
-from crl2rt.edge import transition as tr
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
+from crl2rt.protocol import rows as tr
 from crl2rt.runtime.classical import advance
 
 

@@ -24,13 +24,13 @@ import numpy as np
 
 from crl2rt.config import Config
 from crl2rt.edge import lives
-from crl2rt.edge import transition as tr
 from crl2rt.edge.batch import RowBatch
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.errors import ProtocolError, WeightBlobError
 from crl2rt.plant.simulator import Plant
 from crl2rt.protocol import chunks, messages
+from crl2rt.protocol import rows as tr
 from crl2rt.protocol.faults import FaultInjector, FaultSpec
 from crl2rt.protocol.link import Receiver, Sender
 from crl2rt.protocol.wire import MsgType

@@ -1,4 +1,4 @@
-"""The per-step transition record the edge emits and the cloud learns from (float64 row).
+"""The transition row contract: the per-step record the edge emits and the cloud learns from (float64 row).
 
 One row per control step k, written by the edge node after it has chosen the action:
 
