@@ -19,8 +19,8 @@ from collections import Counter
 from crl2rt.cli.args import overrides as parse_sets
 from crl2rt.cloud.learner import Learner
 from crl2rt.config import load_config
+from crl2rt.drivers.inprocess import run
 from crl2rt.experiment.cells import PRESETS
-from crl2rt.runtime.runner import run
 
 
 def main(condition="load1-20hz", controller="pid", seed=0, steps=450_000, sets=()) -> None:

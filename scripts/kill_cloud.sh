@@ -17,7 +17,7 @@ case $LAYOUT in
   rt) P=(--cpus 1 --rt-priority 50); E=(--cpus 1 --rt-priority 60); CL=(--cpus 0) ;;
   *) echo "layout must be default or rt, got '$LAYOUT'" >&2; exit 2 ;;
 esac
-ports=$(python -c "from crl2rt.runtime.demo import free_ports; print(*free_ports(3))")
+ports=$(python -c "from crl2rt.ops.demo import free_ports; print(*free_ports(3))")
 read -r PP EP CP <<< "$ports"
 COMMON=(--set runner.publish_every=5)
 CLOUD=(crl2rt-cloud "${CL[@]}" --bind 127.0.0.1:$CP --edge 127.0.0.1:$EP "${COMMON[@]}"
@@ -27,7 +27,7 @@ trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
 CLOUD_PID=$!
 sleep 8
 crl2rt-edge "${E[@]}" --bind 127.0.0.1:$EP --plant 127.0.0.1:$PP --cloud 127.0.0.1:$CP "${COMMON[@]}" \
-    --report "$D/edge.json" --log "$D/edge.npz" > "$D/edge.log" 2>&1 &
+    --pacing realtime --report "$D/edge.json" --log "$D/edge.npz" > "$D/edge.log" 2>&1 &
 sleep 4
 crl2rt-plant "${P[@]}" --bind 127.0.0.1:$PP --edge 127.0.0.1:$EP --pacing realtime --steps 40000 \
     "${COMMON[@]}" --report "$D/plant.json" > "$D/plant.log" 2>&1 &

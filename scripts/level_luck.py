@@ -22,10 +22,10 @@ import numpy as np
 
 from crl2rt.cloud.difficulty import LevelExponent, RowLevel
 from crl2rt.config import load_config
+from crl2rt.drivers.classical import advance
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
 from crl2rt.protocol import rows as tr
-from crl2rt.runtime.classical import advance
 
 CELLS = ("load1-20hz:pid", "load1-60hz:pid", "load2-40hz:pid", "load1-40hz:apid",
          "load2-60hz:apid", "load2-20hz:mrac")

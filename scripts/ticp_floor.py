@@ -16,10 +16,10 @@ import numpy as np
 
 from crl2rt.config import load_config
 from crl2rt.control.actor import ActorWeights
+from crl2rt.drivers.classical import advance
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
 from crl2rt.protocol.rows import COST
-from crl2rt.runtime.classical import advance
 
 
 def run(cfg, controller: str, steps: int, zero_actor: bool = False) -> tuple[float, np.ndarray]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import yaml
 
@@ -14,13 +16,6 @@ def test_six_conditions_ship_with_their_frequencies_and_loads():
                                  "load2-20hz", "load2-40hz", "load2-60hz"]
     c = load_config(condition="load2-40hz").condition
     assert (c.frequency_hz, c.yaw_mechanism) == (40.0, True)
-
-
-def test_actor_rate_factor_is_one_for_every_controller_and_condition_by_default():
-    for name in condition_names():
-        assert load_config(condition=name).learner.actor_lr_scale == (1.0, 1.0, 1.0), name
-    with pytest.raises(ConfigError, match="exactly 3"):
-        load_config(overrides={"learner.actor_lr_scale": [1.0, 2.0]})
 
 
 def test_for_controller_names_the_controller_in_the_loop_and_in_the_hash(cfg):
@@ -98,3 +93,34 @@ def test_config_is_frozen(cfg):
 def test_every_parameter_has_a_source():
     rows = schema_rows()
     assert rows and all(source for _, _, source in rows)
+
+
+def test_a_yaml_syntax_error_names_the_file_line_and_column(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("seed: 0\nsim:\n  dt: [0.0005\n  substeps: 4\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    text = str(err.value)
+    assert str(path) in text and "line 4, column 11" in text and "<unicode string>" not in text
+
+
+def test_a_condition_name_given_as_a_path_says_how_to_ask_for_the_condition():
+    with pytest.raises(ConfigError, match=r"no such config file; did you mean condition='load2-40hz'"):
+        load_config("load2-40hz")
+
+
+def test_condition_and_overrides_are_keyword_only():
+    with pytest.raises(TypeError):
+        load_config(None, "load2-40hz")  # type: ignore[misc]
+
+
+def test_schema_never_imports_the_loader():
+    """No cycle: schema and loader both build through validate; schema has no import of loader."""
+    import ast
+
+    from crl2rt.config import schema
+
+    tree = ast.parse(Path(schema.__file__).read_text())
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert "crl2rt.config.loader" not in imported and "crl2rt.config.validate" in imported

@@ -22,7 +22,9 @@ TABLE11: dict[str, dict[str, tuple[float, float]]] = {
 }
 
 CONDITIONS = ("load1-20hz", "load1-40hz", "load1-60hz", "load2-20hz", "load2-40hz", "load2-60hz")
-CONTROLLERS = ("pid", "apid", "mrac")
+# The one list of classical-controller names, in the paper's order; control.controllers
+# registers one class under each.
+CONTROLLERS = tuple(TABLE11)
 
 
 def paper_traditional_cost(controller: str, condition: str) -> float:

@@ -41,56 +41,104 @@ def plot_cost_over_time(cost, source, version, path: str | Path, title: str = ""
                         baseline=None) -> Path:
     """Rolling mean of the per-step cost, separately for classical and actor steps.
 
-    ``baseline``: per-step costs of the classical controller alone on the same seed, drawn grey.
+    ``baseline``: per-step costs of the classical controller alone on the same seed and
+    reference, drawn grey as "classical alone". Light vertical lines mark weight installs (at
+    most 50 of them drawn); the title says what was drawn.
     """
-    fig = Figure(figsize=(9, 4.5))
-    ax = fig.subplots()
-    window = max(1, min(2000, len(cost) // 20))
-    k = np.arange(len(cost))
-    if baseline is not None and len(baseline) >= window:
-        ax.plot(np.arange(window - 1, len(baseline)),
-                np.convolve(baseline, np.ones(window) / window, "valid"), color="0.5",
-                label=f"classical alone (rolling mean of {window})")
-    for i, (name, color) in enumerate((("classical", "tab:blue"), ("actor", "tab:orange"))):
-        sel = source == i
-        if sel.sum() >= window:
-            ax.plot(k[sel][window - 1 :], np.convolve(cost[sel], np.ones(window) / window, "valid"),
-                    color=color, label=f"{name} steps (rolling mean of {window})")
-    installs = np.flatnonzero(np.diff(version) != 0) + 1
-    for x in installs[:: max(1, len(installs) // 50)]:
-        ax.axvline(x, color="0.85", lw=0.5, zorder=0)
-    ax.set_xlabel("control step")
-    ax.set_ylabel("tracking cost (Eq. 17)")
-    ax.set_title(title or "Cost over time; grey lines: weight installs")
-    ax.legend()
-    fig.tight_layout()
+    fig = cost_figure(cost, source, version, title, baseline)
     fig.savefig(path, dpi=110)
     return Path(path)
 
 
-def plot_demo(run_dir: str | Path) -> Path:
-    """cost.png (per-step cost over time, rolling mean, by controller) and latency.png."""
-    run_dir = Path(run_dir)
-    log = np.load(run_dir / "edge_steps.npz")
-    plot_cost_over_time(log["cost"], log["source"], log["version"], run_dir / "cost.png")
+def cost_figure(cost, source, version, title: str = "", baseline=None) -> Figure:
+    """The figure of :func:`plot_cost_over_time`, unsaved."""
+    fig = Figure(figsize=(9, 4.5))
+    ax = fig.subplots()
+    window = max(1, min(2000, len(cost) // 20))
+    k = np.arange(len(cost))
+    drawn = []
+    if baseline is not None and len(baseline) >= window:
+        ax.plot(np.arange(window - 1, len(baseline)), _rolling(baseline, window), color="0.5",
+                label=f"classical alone (rolling mean of {window})")
+        drawn.append("classical alone")
+    for i, (name, color) in enumerate((("classical", "tab:blue"), ("actor", "tab:orange"))):
+        sel = source == i
+        if sel.sum() >= window:
+            ax.plot(k[sel][window - 1 :], _rolling(cost[sel], window), color=color,
+                    label=f"{name} steps (rolling mean of {window})")
+            drawn.append(f"{name} steps")
+    installs = np.flatnonzero(np.diff(version) != 0) + 1
+    every = max(1, len(installs) // 50)
+    for x in installs[::every]:
+        ax.axvline(x, color="0.85", lw=0.5, zorder=0)
+    ax.set_xlabel("control step")
+    ax.set_ylabel("tracking cost (Eq. 17)")
+    ax.set_title(title or _cost_title(drawn, len(installs), every), fontsize=10)
+    if drawn:
+        ax.legend()
+    fig.tight_layout()
+    return fig
 
-    edge = json.loads((run_dir / "edge.json").read_text())
-    hist = edge["total_histogram"]
-    edges, counts = np.asarray(hist["edges_us"]), np.asarray(hist["counts"])
+
+def _rolling(values, window: int) -> np.ndarray:
+    return np.convolve(values, np.ones(window) / window, "valid")
+
+
+def _cost_title(drawn: list[str], installs: int, every: int) -> str:
+    what = ", ".join(drawn) if drawn else "too few steps for a rolling mean"
+    lines = "no weights installed"
+    if installs:
+        lines = f"light grey lines: {installs} weight installs" + (f", every {every}th drawn"
+                                                                   if every > 1 else "")
+    return f"Cost over time: {what}; {lines}"
+
+
+def plot_latency(edges_us, counts, stats: dict, path: str | Path) -> Path:
+    """The edge step's latency as a CCDF on log-log axes: the fraction of steps slower than x,
+    from the histogram's bins, so that the tail out to the slowest step stays visible; the
+    median, p99, p99.9 and max of ``stats`` (``median_us`` ...) marked."""
+    fig = latency_figure(edges_us, counts, stats)
+    fig.savefig(path, dpi=110)
+    return Path(path)
+
+
+def latency_figure(edges_us, counts, stats: dict) -> Figure:
+    """The figure of :func:`plot_latency`, unsaved."""
+    edges, counts = np.asarray(edges_us, dtype=float), np.asarray(counts, dtype=float)
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
-    keep = counts > 0
-    if keep.any():
-        lo, hi = np.flatnonzero(keep)[[0, -1]]
-        ax.stairs(counts[lo : hi + 1], edges[lo : hi + 2])
+    keep = np.flatnonzero(counts > 0)
+    if keep.size:
+        lo, hi = keep[0], keep[-1]
+        slower = counts[lo : hi + 1][::-1].cumsum()[::-1] / counts.sum()  # P(step >= left edge)
+        ax.step(edges[lo : hi + 2], np.append(slower, slower[-1]), where="post", color="tab:blue")
+        ax.set_ylim(0.5 / counts.sum(), 1.5)
+    for key, label, style in (("median_us", "median", ":"), ("p99_us", "p99", "--"),
+                              ("p999_us", "p99.9", "-."), ("max_us", "max", "-")):
+        if stats.get(key):
+            ax.axvline(stats[key], color="0.4", ls=style, lw=0.8, label=f"{label} {stats[key]:,.1f} µs")
     ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_xlabel("edge step, SENSOR in to ACTION out (µs)")
-    ax.set_ylabel("steps")
-    lat = edge["edge"]["latency"]["total"]
-    ax.set_title(f"median {lat['median_us']:.1f} µs, p99.9 {lat['p999_us']:.1f} µs, "
-                 f"max {lat['max_us']:.0f} µs")
+    ax.set_ylabel("fraction of steps at least this slow")
+    ax.set_title(f"Edge step latency, {int(counts.sum()):,} steps (CCDF, log-log)", fontsize=10)
+    ax.grid(which="both", alpha=0.2)
+    ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
-    fig.savefig(run_dir / "latency.png", dpi=110)
+    return fig
+
+
+def plot_demo(run_dir: str | Path, baseline=None) -> Path:
+    """cost.png (per-step cost over time, rolling mean, by controller; ``baseline``: the classical
+    controller alone, per step) and latency.png (the edge step's CCDF), from the run directory."""
+    run_dir = Path(run_dir)
+    log = np.load(run_dir / "edge_steps.npz")
+    plot_cost_over_time(log["cost"], log["source"], log["version"], run_dir / "cost.png",
+                        baseline=baseline)
+    edge = json.loads((run_dir / "edge.json").read_text())
+    hist = edge["total_histogram"]
+    plot_latency(hist["edges_us"], hist["counts"], edge["edge"]["latency"]["total"],
+                 run_dir / "latency.png")
     return run_dir
 
 

@@ -215,3 +215,58 @@ def test_sigterm_stops_the_experiment_and_its_workers(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_version_answers_from_the_command_and_from_python_dash_m(capsys):
+    from importlib import metadata
+
+    from crl2rt import __version__
+
+    assert __version__ == metadata.version("crl2rt")  # the package's, as pyproject.toml says
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"crl2rt {__version__}"
+    out = subprocess.run([sys.executable, "-m", "crl2rt", "--version"], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == f"crl2rt {__version__}"
+
+
+@pytest.mark.parametrize("command", [["baselines"], ["demo"], ["experiment"]])
+def test_set_without_equals_is_an_argparse_error(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([*command, "--set", "noequals"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "error: argument --set" in err and "'noequals'" in err
+
+
+def test_an_integer_count_may_be_written_with_an_exponent_and_a_fraction_is_refused(capsys):
+    from crl2rt.cli.main import build_parser
+
+    assert build_parser().parse_args(["demo", "--steps", "1e5"]).steps == 100_000
+    with pytest.raises(SystemExit) as exc:
+        main(["demo", "--steps", "1.5"])
+    assert exc.value.code == 2 and "expected a positive integer, got '1.5'" in capsys.readouterr().err
+
+
+_SMOKE = ["experiment", "--preset", "smoke", "--conditions", "load1-60hz", "--controllers", "pid",
+          "--no-latency", "--quiet"]
+
+
+@pytest.mark.parametrize(("absent", "extra_args", "says"), [
+    ("stable_baselines3", [], "install crl2rt[rl] (pip install -e '.[rl]'"),
+    ("torch", ["--rl", "none"], "needs torch: install crl2rt[cloud]"),
+    ("ray", ["--rl", "none", "--ray", "local"], "install crl2rt[ray]"),
+])
+def test_experiment_names_the_missing_extra_before_any_work(absent, extra_args, says, tmp_path,
+                                                             monkeypatch, capsys):
+    """The module is made absent for this process (sys.modules[name] = None blocks its import)."""
+    monkeypatch.setitem(sys.modules, absent, None)
+    out = tmp_path / "ex"
+    assert main([*_SMOKE, *extra_args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_bench_trainer_without_torch_says_install_the_cloud_extra(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "torch", None)
+    assert main(["bench", "trainer", "--updates", "5"]) == 2
+    assert "crl2rt bench trainer needs torch: install crl2rt[cloud]" in capsys.readouterr().err

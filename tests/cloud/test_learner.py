@@ -32,6 +32,20 @@ def test_replay_pairs_consecutive_rows_into_sarsa_tuples(cfg):
     assert torch.all(b["done"] == 0)
 
 
+def test_replay_batches_hold_state_and_action_together_contiguous(cfg):
+    buf = ReplayBuffer(10, cfg.task.state_dim, torch.device("cpu"))
+    values = np.random.default_rng(0).uniform(-1, 1, 8).astype(np.float32)
+    for k in range(8):
+        buf.observe(_row(buf.layout, k, float(k), value=values[k]))
+    b = buf.sample(16)
+    for sa, s, a in (("sa", "s", "a"), ("sa2", "s2", "a2")):
+        assert b[sa].is_contiguous() and torch.equal(b[sa], torch.cat((b[s], b[a]), 1))
+    assert b["s"].data_ptr() == b["sa"].data_ptr()  # views, not copies
+    k = b["r"].long() - 1  # the tuple (k, k + 1) has r = the cost of row k + 1 = k + 1
+    assert torch.equal(b["s"][:, 0], torch.from_numpy(values)[k])
+    assert torch.equal(b["a2"][:, 0], torch.from_numpy(values)[k + 1])
+
+
 def test_replay_breaks_chains_at_gaps_and_after_damage(cfg):
     buf = ReplayBuffer(10, cfg.task.state_dim, torch.device("cpu"))
     lay = buf.layout
@@ -70,31 +84,6 @@ def test_updates_start_at_start_step_and_change_both_networks(cfg):
     assert any(not torch.equal(a, b) for a, b in zip(actor0, learner.actor.parameters(), strict=True))
     assert any(not torch.equal(a, b) for a, b in zip(critic0, learner.critic.parameters(), strict=True))
     assert all(np.isfinite(learner.losses()))
-
-
-def test_actor_lr_halves_every_half_life_of_transitions(cfg):
-    learner = Learner(cfg.replace(**{"learner.actor_lr_half_life_steps": 40}), "cpu")
-    _feed(learner, 80)
-    lr = learner.actor_opt.param_groups[0]["lr"]
-    assert lr == pytest.approx(cfg.learner.actor_lr / 4, rel=1e-9)  # 80 rows, half-life 40
-    assert learner.critic_opt.param_groups[0]["lr"] == cfg.learner.critic_lr  # critic untouched
-    constant = Learner(cfg, "cpu")
-    _feed(constant, 80)
-    assert constant.actor_opt.param_groups[0]["lr"] == cfg.learner.actor_lr
-
-
-def test_actor_rate_follows_the_controller_in_the_loop():
-    from crl2rt.config import load_config
-
-    cfg = load_config(condition="load2-40hz", overrides={"learner.actor_lr_scale": [1.0, 2.0, 1.0]})
-    base = cfg.learner.actor_lr
-    for name, factor in (("pid", 1.0), ("apid", 2.0), ("mrac", 1.0)):
-        learner = Learner(cfg.for_controller(name), "cpu")
-        assert learner.actor_opt.param_groups[0]["lr"] == base * factor, name
-    halved = Learner(cfg.for_controller("apid").replace(**{"learner.actor_lr_half_life_steps": 40}),
-                     "cpu")
-    _feed(halved, 40)
-    assert halved.actor_opt.param_groups[0]["lr"] == pytest.approx(base, rel=1e-9)  # 2 x base / 2
 
 
 def test_export_versions_increase(cfg):

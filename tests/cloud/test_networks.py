@@ -37,3 +37,27 @@ def test_exported_blob_runs_identically_on_the_edge(cfg):
         ref = actor(torch.as_tensor(states, dtype=torch.float32)).numpy()
     for s, r in zip(states, ref, strict=True):
         assert np.allclose(numpy_actor.infer(weights, s, out), r, atol=1e-6)
+
+
+@pytest.mark.parametrize("act", ["tanh", "relu", "linear"])
+def test_forward_and_backward_by_hand_are_autograd_to_the_bit(cfg, act):
+    from crl2rt.cloud.networks import backward, forward, layers
+
+    c = cfg.replace(**{"network.critic_activation": act, "network.actor_output": act})
+    torch.manual_seed(2)
+    actor, critic = build_actor(c), build_critic(c)
+    s = torch.randn(37, 2, 89)[:, 0, 5:85]  # strided, as a sampled batch's states
+    q = critic(torch.cat((s, actor(s)), 1))
+    (q ** 2).mean().backward()  # autograd: both networks' gradients
+    expected = [p.grad.clone() for p in [*actor.parameters(), *critic.parameters()]]
+    anet, cnet = layers(actor), layers(critic)
+    grads = [(torch.empty_like(lyr.weight), torch.empty_like(lyr.bias)) for lyr in anet + cnet]
+    with torch.no_grad():
+        a_in, c_in = [], []
+        mu = forward(anet, s, a_in)
+        out = forward(cnet, torch.cat((s, mu), 1), c_in)
+        assert torch.equal(out, q)
+        dx = backward(cnet, c_in, out, out * (2.0 / out.numel()), grads[len(anet):], need_input=True)
+        backward(anet, a_in, mu, dx[:, 80:], grads[:len(anet)])
+    got = [g for pair in grads for g in pair]
+    assert all(torch.equal(g, e) for g, e in zip(got, expected, strict=True))

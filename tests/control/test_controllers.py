@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -120,9 +122,9 @@ def test_mrac_covariance_stays_symmetric_and_positive_under_poor_excitation(cfg)
 def test_mrac_on_the_plant_keeps_a_positive_definite_covariance():
     """The real plant at 20 Hz: the old update drove P indefinite within 30 000 steps."""
     from crl2rt.config import load_config
+    from crl2rt.drivers.classical import advance
     from crl2rt.edge.node import EdgeNode
     from crl2rt.plant.simulator import Plant
-    from crl2rt.runtime.classical import advance
 
     cfg = load_config(condition="load1-20hz")
     plant, node = Plant(cfg), EdgeNode(cfg, controller="mrac", classical_only=True)
@@ -142,3 +144,13 @@ def test_mrac_on_the_plant_keeps_a_positive_definite_covariance():
 def test_unknown_controller_lists_the_registry(cfg):
     with pytest.raises(ConfigError, match="apid"):
         make_controller("lqr", cfg.controllers)
+
+
+def test_the_registry_and_the_config_take_their_names_from_paper_controllers():
+    from crl2rt.config.schema import EdgeConfig
+    from crl2rt.paper import CONTROLLERS as NAMES
+
+    assert tuple(CONTROLLERS) == NAMES
+    assert all(cls.name == name for name, cls in CONTROLLERS.items())
+    field = next(f for f in dataclasses.fields(EdgeConfig) if f.name == "controller")
+    assert field.metadata["choices"] == NAMES

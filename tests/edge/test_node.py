@@ -115,18 +115,6 @@ def test_relative_ticp_scales_the_controllers_action(cfg):
     assert np.std(ratios) == pytest.approx(eps / np.sqrt(3), rel=0.1)
 
 
-def test_ticp_halves_every_half_life(cfg):
-    decaying = cfg.replace(**{"edge.ticp_half_life_steps": 2048})
-    perturbed, plain = EdgeNode(decaying), EdgeNode(decaying, classical_only=True)
-    offsets = []
-    for k, phi in enumerate(_readings(8192) * 0.05):  # waiting mode: every step classical
-        offsets.append(perturbed.step(k, phi, 0.0) - plain.step(k, phi, 0.0))
-    first, second = np.abs(offsets[:4096]).max(), np.abs(offsets[4096:]).max()
-    assert 0.9 * cfg.edge.ticp < first <= cfg.edge.ticp + 1e-12  # one block drawn at step 0
-    assert 0.9 * cfg.edge.ticp / 4 < second <= cfg.edge.ticp / 4 + 1e-12  # the next at 4096
-    assert perturbed.ticp_now() == pytest.approx(cfg.edge.ticp / 16, rel=1e-3)
-
-
 def _beside_the_plain_controller(cfg, seed: int, n: int):
     """A node with seeded weights and the bare controller on the same small readings, step by
     step: (node, its action, the controller's own action, the reference actor's mu on the
@@ -459,3 +447,63 @@ def test_across_lost_readings_the_last_row_is_amended_up_to_a_bound(cfg):
     assert node.take_applied(6 + MAX_AMEND_GAP, np.zeros(4)) == AS_CHOSEN
     assert node.counters.unapplied == 2
     np.testing.assert_array_equal(node._last_action, np.zeros(4))
+
+
+# -- what the cloud sends: versions, and what the plant reads --------------------------------
+@pytest.mark.parametrize(("version", "ok"), [(0, False), (1, True), (2**31 - 1, True),
+                                             (2**31, False), (2**32 - 1, False),
+                                             (2**64 - 1, False), (-1, False)])
+def test_weight_versions_outside_1_to_2_31_minus_1_are_refused(cfg, version, ok):
+    node = EdgeNode(cfg)
+    if ok:
+        node.offer_weights(_blob(node), version)
+        _run(node, _readings(2))
+        assert node.version == version and node.transition[tr.VERSION] == version
+        return
+    with pytest.raises(WeightBlobError, match=r"outside 1\.\.2147483647"):
+        node.offer_weights(_blob(node), version)
+    assert node.counters.rejected_blobs == 1 and node.pending is None
+
+
+def test_a_rolled_back_version_is_not_taken_again(cfg):
+    node = EdgeNode(cfg)
+    for v in (1, 2):
+        node.offer_weights(_blob(node, seed=v), v)
+        _run(node, _readings(2), start=2 * v)
+    assert node.rollback()
+    _run(node, _readings(2), start=6)
+    assert node.version == 1
+    with pytest.raises(WeightBlobError, match="not newer than 2"):
+        node.offer_weights(_blob(node, seed=2), 2)
+    node.offer_weights(_blob(node, seed=3), 3)
+
+
+def test_angles_beyond_two_turns_hold_the_last_good_reading(cfg):
+    node = EdgeNode(cfg)
+    node.step(0, np.array([0.1, 0.2, 0.3, 0.4]), 0.0)
+    node.step(1, np.array([1e300, -1e300, 13.0, 0.4]), 0.0)
+    assert node.counters.bad_sensor == 3
+    assert np.isfinite(node.transition[tr.COST]) and node.transition[tr.COST] < 1.0
+    np.testing.assert_array_equal(node._phi, [0.1, 0.2, 0.3, 0.4])
+
+
+def test_the_guard_is_in_the_report_and_window_zero_turns_it_off(cfg):
+    node = EdgeNode(cfg)
+    report = node.report()
+    assert report["counters"]["guard_trips"] == 0 and report["guard"]["trips"] == []
+    assert report["guard"]["armed"] is False and report["guard"]["holding"] is False
+    off = EdgeNode(cfg.replace(**{"edge.guard_window_steps": 0}))
+    off.offer_weights(_blob(off, gain=50.0), 1)
+    rows = _run(off, _readings(600))  # a wild actor on random readings, never judged
+    assert off.counters.guard_probes == 0 and rows[-1][tr.SOURCE] == tr.SOURCE_ACTOR
+
+
+def test_a_life_starting_on_an_invalid_reading_starts_at_rest(cfg):
+    """A huge or non-finite first reading of a life is not taken into the state (its float32
+    row would be refused by the cloud): the node starts at rest and counts it."""
+    node = EdgeNode(cfg)
+    node.reset(np.array([1e300, 0.1, np.nan, -0.2]), 7)
+    assert node.counters.bad_sensor == 1
+    node.step(7, np.array([1e300, 0.1, np.nan, -0.2]), 0.0)
+    row = node.transition
+    assert np.isfinite(row.astype(np.float32)).all()

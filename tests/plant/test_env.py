@@ -1,4 +1,5 @@
-"""The Gymnasium env: passes check_env, is reproducible under a seed, terminates on damage."""
+"""The Gymnasium env: passes check_env, is reproducible under a seed, terminates on damage,
+renders rgb_array frames."""
 
 from __future__ import annotations
 
@@ -12,9 +13,33 @@ from crl2rt.errors import PlantInputError
 from crl2rt.plant.registration import ENV_ID
 
 
-def test_env_passes_gymnasium_checker():
-    env = gym.make(ENV_ID, condition="load2-40hz")
-    check_env(env.unwrapped, skip_render_check=True)
+def test_env_passes_gymnasium_checker_render_modes_included():
+    env = gym.make(ENV_ID, condition="load2-40hz", render_mode="rgb_array")
+    check_env(env.unwrapped)
+
+
+def test_rgb_array_draws_the_wings_as_they_move():
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    for _ in range(40):
+        env.step(np.full(4, 0.5))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (320, 512, 3) and first.shape == frame.shape
+    assert not np.array_equal(first, frame)
+    assert env.metadata["render_fps"] == 2000
+
+
+def test_render_without_a_mode_returns_none_and_a_bad_mode_lists_the_valid_ones():
+    from crl2rt.errors import ConfigError
+    from crl2rt.plant.env import TandemWingEnv
+
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.unwrapped.render() is None
+    with pytest.raises(ConfigError, match="rgb_array"):
+        TandemWingEnv(render_mode="ansi")
 
 
 def test_spaces_follow_eq_76():

@@ -35,8 +35,10 @@ def test_vectors_encode_byte_for_byte():
                        messages.encode_transitions(rows)) == _vec("transitions_dim2")
     assert wire.encode(wire.MsgType.WEIGHTS_CHUNK, 1, 3.0,
                        chunks.split(b"CRLW-demo-blob", 4, 8)[1]) == _vec("weights_chunk")
-    hello = {"protocol": 3, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
-             "session": 1234567890123}
+    assert wire.encode(wire.MsgType.BATCH_ACK, 9, 2.5,
+                       messages.encode_batch_ack(5, 4)) == _vec("batch_ack")
+    hello = {"protocol": 4, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
+             "session": 1234567890123, "pacing": "sync"}
     assert wire.encode(wire.MsgType.HELLO, 1, 0.0, messages.encode_cold(hello)) == _vec("hello")
 
 
@@ -52,7 +54,8 @@ def test_vectors_decode_to_their_fields():
 quad = st.tuples(finite, finite, finite, finite)
 
 
-@given(st.integers(0, 2**64 - 1), finite, quad, quad, st.integers(1, 2**64 - 1), finite)
+@given(st.integers(0, messages.MAX_STEP), st.floats(0.0, messages.MAX_LIFE_TIME_S), quad, quad,
+       st.integers(1, wire.MAX_SEQ), finite)
 def test_sensor_round_trip(step, t, phi, applied, seq, send_time):
     data = wire.encode(wire.MsgType.SENSOR, seq, send_time,
                        messages.encode_sensor(step, t, phi, applied))
@@ -64,7 +67,8 @@ def test_sensor_round_trip(step, t, phi, applied, seq, send_time):
 unit = st.floats(-1.0, 1.0)
 
 
-@given(st.integers(0, 2**64 - 1), st.integers(0, 2**32 - 1), st.integers(0, 2), st.integers(0, 2),
+@given(st.integers(0, messages.MAX_STEP), st.integers(0, messages.MAX_VERSION), st.integers(0, 2),
+       st.integers(0, 2),
        st.integers(0, 1), st.tuples(unit, unit, unit, unit), st.binary(min_size=1, max_size=32))
 def test_action_round_trip_with_hmac(step, version, mode, source, flags, action, key):
     data = wire.encode(wire.MsgType.ACTION, 1, 0.0,
@@ -79,8 +83,9 @@ def test_action_outside_the_unit_box_is_refused():
             messages.decode_action(messages.encode_action(1, 1, 2, 1, (0.0, bad, 0.0, 0.0)))
 
 
-@given(st.lists(st.tuples(st.integers(0, 2**63), st.integers(0, 2**32 - 1), st.integers(0, 2),
-                          st.floats(-1e3, 1e3, width=32)), min_size=1, max_size=4))
+@given(st.lists(st.tuples(st.integers(0, messages.MAX_STEP), st.integers(0, messages.MAX_VERSION),
+                          st.integers(0, 2), st.floats(0.0, 1e3, width=32)),
+                min_size=1, max_size=4))
 def test_transitions_round_trip(items):
     rows = np.zeros(len(items), dtype=messages.row_dtype(80))
     for r, (step, version, source, cost) in zip(rows, items, strict=True):

@@ -18,11 +18,11 @@ import numpy as np
 
 from crl2rt.config import load_config
 from crl2rt.control.actor import ActorWeights, NumpyActor, decode_blob, encode_blob, xavier_weights
+from crl2rt.drivers.classical import advance
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.edge.node import EdgeNode
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.plant.simulator import Plant
-from crl2rt.runtime.classical import advance
 
 PAPER_SLOWEST_US = 395.0  # the paper's slowest cycle, Table 7 (2534 Hz)
 TARGETS = {"total_median_us": 20.0, "total_p999_us": 100.0, "numpy_vs_torch": 4.0}
@@ -111,9 +111,11 @@ def _torch_available() -> bool:
 
 def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "pid",
         infer_calls: int = 20_000, progress=None) -> dict[str, Any]:
-    # shield off: every actor slot runs the actor (a random actor would be shielded often)
+    # shield off: every actor slot runs the actor (a random actor would be shielded often);
+    # the guard on, so its step is timed, but with a margin it never trips at
     cfg = load_config(condition=condition).replace(**{"edge.controller": controller,
-                                                      "edge.shield_deg": 0.0})
+                                                      "edge.shield_deg": 0.0,
+                                                      "edge.guard_margin": 100.0})
     blob = encode_blob(*xavier_weights(cfg.network.actor_shape(cfg.task.state_dim), cfg.seed))
 
     def make(actor=None) -> EdgeNode:

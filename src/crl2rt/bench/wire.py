@@ -2,7 +2,7 @@
 
 1. lockstep: ``steps`` steps through plant -> edge -> plant over UDP with the cloud training;
    closed-loop steps/s, and one-way latency per hop from the links' histograms. Baseline in
-   the same run: the same closed loop in one process without sockets (the in-process runner,
+   the same run: the same role cores in one process without sockets (drivers/inprocess.py,
    classical-only, so it measures the loop, not the trainer), as a ratio.
 2. realtime: ``seconds`` of 2000 Hz wall-clock pacing with the trainer running; the fraction
    of steps whose ACTION missed its deadline, and overruns. Twice where the OS allows it: the
@@ -19,8 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from crl2rt.config import load_config
-from crl2rt.runtime import runner, scheduling
-from crl2rt.runtime.demo import run_demo
+from crl2rt.drivers import inprocess
+from crl2rt.ops import scheduling
+from crl2rt.ops.demo import run_demo
 
 TARGETS = {"lockstep_steps_per_s": 4000.0, "realtime_missed_fraction": 0.001}
 
@@ -43,7 +44,8 @@ def _realtime(seconds: float, condition: str, rt: bool, tmp: Path, progress) -> 
             "missed_fraction": r["missed_deadlines"] / max(1, r["steps"]),
             "overruns": r["overruns"], "longest_miss_run": r["longest_miss_run"],
             "hops_us": _hops(run_dir), "updates": r["updates"],
-            "weights_installed": r["weights_installed"], "edge_total_us": r["latency_us"]["total"]}
+            "weights_installed": r["weights_installed"], "edge_total_us": r["latency_us"]["total"],
+            "weights_in_flight_us": r["weights_in_flight_us"]}
 
 
 def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz",
@@ -55,11 +57,11 @@ def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz
     cfg = load_config(condition=condition)
     n = min(steps, 20_000)
     t0 = time.perf_counter()
-    runner.run(cfg, "pid", n, classical_only=True)
+    inprocess.run(cfg, "pid", n, pacing="lockstep", classical_only=True)
     in_process = n / (time.perf_counter() - t0)
     with tempfile.TemporaryDirectory() as tmp:
         lock_dir = Path(tmp) / "lockstep"
-        lock = run_demo(steps, lock_dir, condition, progress=progress)
+        lock = run_demo(steps, lock_dir, condition, pacing="lockstep", progress=progress)
         lock_hops = _hops(lock_dir)
         realtime = [_realtime(seconds, condition, layout == "rt", Path(tmp), progress)
                     for layout in layouts]
@@ -70,6 +72,7 @@ def run(steps: int = 20_000, seconds: float = 60.0, condition: str = "load1-60hz
         "lockstep_vs_in_process": lock["control_hz"] / in_process,
         "lockstep_hops_us": lock_hops, "lockstep_updates": lock["updates"],
         "lockstep_edge_total_us": lock["latency_us"]["total"],
+        "lockstep_weights_in_flight_us": lock["weights_in_flight_us"],
         "realtime_seconds": seconds, "realtime": realtime,
         "targets": TARGETS,
     }

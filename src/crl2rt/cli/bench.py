@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from crl2rt.cli.args import choices_list, positive
+from crl2rt.cli.progress import progress_bar
+from crl2rt.extras import require_torch
 from crl2rt.paper import CONDITIONS, CONTROLLERS
 
 
 def cmd_bench_plant(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from crl2rt.bench import plant
 
-    with tqdm(total=len(args.conditions), desc="bench plant", unit="condition",
-              disable=args.json or args.quiet, file=sys.stderr) as bar:
+    with progress_bar(len(args.conditions), "bench plant", "condition",
+                      disable=args.json or args.quiet) as bar:
         report = plant.run(args.seconds, args.conditions, on_done=lambda r: bar.update(1),
                            substeps=args.substeps)
     if args.json:
@@ -40,12 +39,9 @@ def cmd_bench_plant(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_edge(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from crl2rt.bench import edge
 
-    with tqdm(total=args.steps, desc="bench edge", unit="step", disable=args.json or args.quiet,
-              file=sys.stderr) as bar:
+    with progress_bar(args.steps, "bench edge", "step", disable=args.json or args.quiet) as bar:
         report = edge.run(args.steps, args.condition, args.controller, progress=bar.update)
     if args.json:
         print(json.dumps(report, indent=2))
@@ -75,6 +71,7 @@ def cmd_bench_edge(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_trainer(args: argparse.Namespace) -> int:
+    require_torch("crl2rt bench trainer")
     from crl2rt.bench import trainer
 
     devices = None if args.device == "auto" else (args.device,)
@@ -85,13 +82,17 @@ def cmd_bench_trainer(args: argparse.Namespace) -> int:
     print(f"Learner updates (critic batch {report['critic_batch']}, critic "
           f"{report['critic_hidden']}; actor batch {report['actor_batch']})")
     print(f"{'device':<8} {'median ms':>9} {'p99 ms':>8} {'updates/s':>10} {'per 2 kHz step':>14} "
-          f"{'library Lion ms':>15} {'ratio':>6}")
+          f"{'floor ms':>8} {'floor p99':>9} {'vs floor':>8} {'library Lion ms':>15} {'ratio':>6}")
     for r in report["devices"]:
         print(f"{r['device']:<8} {r['update_median_ms']:9.2f} {r['update_p99_ms']:8.2f} "
               f"{r['updates_per_s']:10.0f} {r['updates_per_control_step']:14.3f} "
-              f"{r['library_lion_median_ms']:15.2f} {r['vs_library_lion']:6.3f}")
-    print("(library Lion: the same update with lion-pytorch's per-parameter Lion, timed in "
-          "alternation; ratio = ours / it)")
+              f"{r['matmul_floor_median_ms']:8.2f} {r['matmul_floor_p99_ms']:9.2f} "
+              f"{r['vs_matmul_floor']:8.2f} {r['library_lion_median_ms']:15.2f} "
+              f"{r['vs_library_lion']:6.3f}")
+    print(f"(floor: the update's {report['devices'][0]['matmul_products']} bare matrix products, "
+          f"vs floor = update / floor, target <= {report['targets']['vs_matmul_floor']:g}; "
+          "library Lion: the same update with lion-pytorch's per-parameter Lion; all three "
+          "timed in alternation; ratio = ours / library)")
     return 0
 
 

@@ -19,7 +19,8 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from crl2rt.cli.args import choices_list, overrides, positive
+from crl2rt.cli.args import add_set_option, choices_list, overrides, positive
+from crl2rt.extras import require_extras
 from crl2rt.paper import CONDITIONS, CONTROLLERS
 
 
@@ -33,6 +34,18 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _require_extras(todo: list, args: argparse.Namespace) -> None:
+    """The extras this run needs, checked before any work: torch for the learner (CRL2RT cells,
+    the machine-speed and Table 7 measurements), stable-baselines3 for TD3/SAC cells, Ray."""
+    if args.ray:
+        require_extras("crl2rt experiment --ray", "ray")
+    if any(c.mode == "rl" for c in todo):
+        require_extras("crl2rt experiment (its TD3/SAC cells)", "cloud", "rl",
+                       hint="; or leave them out with --rl none")
+    if todo or not args.no_latency:
+        require_extras("crl2rt experiment", "cloud")
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     from crl2rt.experiment import latency, speed, tables
     from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
@@ -44,9 +57,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                       tuple(extra.items()))
     cells[0].config()  # a bad key or value fails here, before any cell runs
     out = Path(args.out or f"runs/experiment-{args.preset}")
+    todo = pending(cells, out)
+    _require_extras(todo, args)  # so does a missing extra
     out.mkdir(parents=True, exist_ok=True)
     started, started_utc = time.perf_counter(), datetime.now(UTC)
-    n_run = len(pending(cells, out))
+    n_run = len(todo)
     print(f"crl2rt experiment: preset {args.preset} ({PRESETS[args.preset].about}); {len(cells)} "
           f"cells into {out}, {n_run} to run, {len(cells) - n_run} finished before"
           + "".join(f"; {k}={v}" for k, v in extra.items()), file=sys.stderr)
@@ -123,10 +138,9 @@ def add_parser(sub) -> None:
                     help="local worker processes (default: one per CPU)")
     ex.add_argument("--ray", metavar="ADDRESS", default=None,
                     help="run the cells on Ray: a cluster address, 'auto', or 'local' to start one here")
-    ex.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a config value in every cell, after the preset's own, e.g. "
-                    "--set composer.noise_scale=1 (part of each cell's spec: a re-run with "
-                    "other values runs the cells again)")
+    add_set_option(ex, "override a config value in every cell, after the preset's own, e.g. "
+                   "--set composer.noise_scale=1 (part of each cell's spec: a re-run with "
+                   "other values runs the cells again)")
     ex.add_argument("--no-latency", action="store_true", help="skip the Table 7 measurement")
     ex.add_argument("--latency-steps", type=positive(int), default=20_000,
                     help="steps of each Table 7 measurement (default 20000)")

@@ -13,22 +13,21 @@ import sys
 import threading
 from pathlib import Path
 
+from crl2rt import __version__
 from crl2rt.cli import bench, experiment, run
-from crl2rt.cli.args import choices_list, overrides, positive
+from crl2rt.cli.args import add_set_option, choices_list, overrides, positive
+from crl2rt.cli.progress import progress_bar
 from crl2rt.errors import Crl2rtError
 from crl2rt.paper import CONDITIONS, CONTROLLERS
 
 
 def cmd_baselines(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from crl2rt.config import load_config
-    from crl2rt.runtime.baselines import run_baselines
+    from crl2rt.experiment.baselines import run_baselines
 
     steps = int(round(args.seconds / load_config().sim.dt))
     cells = len(args.conditions) * len(args.controllers)
-    with tqdm(total=cells, desc="baselines", unit="cell", disable=args.json or args.quiet,
-              file=sys.stderr) as bar:
+    with progress_bar(cells, "baselines", "cell", disable=args.json or args.quiet) as bar:
         results = run_baselines(steps, args.conditions, args.controllers, args.integrator,
                                 overrides(args.set), args.workers,
                                 on_done=lambda r: bar.update(1))
@@ -53,14 +52,17 @@ def cmd_baselines(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from datetime import datetime
 
-    from tqdm import tqdm
+    import numpy as np
 
+    from crl2rt.config.record import check_writable
+    from crl2rt.ops.demo import run_demo
+    from crl2rt.ops.scheduling import can_realtime
     from crl2rt.plots import plot_demo
-    from crl2rt.runtime.demo import run_demo
 
-    run_dir = args.run_dir or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S")
-    with tqdm(total=args.steps, desc="demo", unit="step", disable=args.json or args.quiet,
-              file=sys.stderr) as bar:
+    run_dir = check_writable(args.out or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S"))
+    sets = [*args.set, *([f"seed={args.seed}"] if args.seed is not None else [])]
+    rt = args.rt if args.rt is not None else (args.pacing == "realtime" and can_realtime())
+    with progress_bar(args.steps, "demo", "step", disable=args.json or args.quiet) as bar:
         def progress(status: dict) -> None:
             plant, edge, cloud = (status.get(r, {}) for r in ("plant", "edge", "cloud"))
             bar.n = plant.get("steps", 0)
@@ -70,16 +72,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 f"{edge.get('actor_steps', 0)}/{edge.get('classical_steps', 0)} | "
                 f"weights v{edge.get('weight_version', 0)} | "
                 f"cost {cost:.4f} | updates {cloud.get('updates', 0)}" if cost is not None else
-                "starting", refresh=True)
+                "starting", refresh=False)
         if args.netns:
-            from crl2rt.runtime.netns import run_netns_demo
+            from crl2rt.ops.netns import run_netns_demo
 
             loss, delay = args.netem
             report = run_netns_demo(args.steps, run_dir, loss, delay, args.condition, progress)
         else:
             report = run_demo(args.steps, run_dir, args.condition, args.controller, args.pacing,
-                              args.set, progress, faults=args.faults, rt=args.rt)
-    plot_demo(run_dir)
+                              sets, progress, faults=args.faults, rt=rt, config=args.config)
+        bar.n = report["steps"]  # the bar ends at the run's end, not at its last status line
+    alone = run_dir / "classical_steps.npz"
+    plot_demo(run_dir, np.load(alone)["cost"] if alone.exists() else None)
     report["run_dir"] = str(run_dir)
     if args.json:
         print(json.dumps(report, indent=2))
@@ -103,11 +107,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
             print(f"  {report['damage_after_stall']} of the damage events came within 100 steps of "
                   f"such a run of 5 or more: the host starved the loop (try --rt)")
     by = report["cost_by_source"]
-    print(f"cost: last quarter {report['cost_last_quarter']:.5f}; classical steps "
-          f"{by['classical']:.5f}, actor steps " + (f"{by['actor']:.5f}" if by["actor"] else "none"))
+    if report.get("improvement_pct") is not None:
+        print(f"cost, last quarter: {report['cost_last_quarter']:.5f} in CRL2RT against "
+              f"{report['classical_cost_last_quarter']:.5f} for {args.controller} alone on the same "
+              f"seed and reference: {report['improvement_pct']:+.1f} %")
+    print(f"cost by who acted: classical steps {by['classical']:.5f}, actor steps "
+          + (f"{by['actor']:.5f}" if by["actor"] else "none"))
+    pace = {"sync": "trainer-paced: the cloud trains on each batch before the loop goes on",
+            "lockstep": "the trainer gets the CPU the loop leaves",
+            "realtime": "the trainer gets the CPU the loop leaves"}[report["pacing"]]
     print(f"learner: {report['updates']} updates, {report['updates_per_step']:.3f} per control step "
-          f"(the trainer gets the CPU the loop leaves; `crl2rt run` trains at 1.0 per step and "
-          f"shows the learning curve: docs/learning.md)")
+          f"({report['pacing']}: {pace})")
+    flight = report.get("weights_in_flight_us") or {}
+    if flight.get("count"):
+        print(f"weights in flight (the cloud's send to the edge's install, {int(flight['count'])} "
+              f"versions): median {flight['median_us'] / 1e3:.2f} ms, p99 {flight['p99_us'] / 1e3:.2f} ms")
     print(f"{'edge stage':<16} {'count':>7} {'median µs':>10} {'p99 µs':>8} {'p99.9 µs':>9} {'max µs':>8}")
     for name, st in report["latency_us"].items():
         if st["count"]:
@@ -139,21 +153,18 @@ def _netem(text: str) -> tuple[float, float]:
 def cmd_soak(args: argparse.Namespace) -> int:
     from datetime import datetime
 
-    from tqdm import tqdm
-
+    from crl2rt.ops.soak import run_soak
     from crl2rt.plots import plot_soak
-    from crl2rt.runtime.soak import run_soak
 
     out = args.out or Path("runs") / datetime.now().strftime("soak-%Y%m%d-%H%M%S")
     total = int(round(args.minutes * 60 * 2000))
-    with tqdm(total=total, desc="soak", unit="step", disable=args.json or args.quiet,
-              file=sys.stderr) as bar:
+    with progress_bar(total, "soak", "step", disable=args.json or args.quiet) as bar:
         def progress(statuses: dict, rec) -> None:
             bar.n = statuses.get("plant", {}).get("steps", 0)
             last = rec.intervals[-1] if rec.intervals else None
             if last is not None:
                 bar.set_postfix_str(f"interval {len(rec.intervals)}: edge max {last.edge_max_us:.0f} µs, "
-                                    f"missed {last.missed}", refresh=True)
+                                    f"missed {last.missed}", refresh=False)
         result = run_soak(args.minutes, out, args.interval_s, args.rt, args.condition, progress)
     plot_soak(result["intervals"], out / "soak.png",
               f"soak {args.minutes:g} min, {result['layout']} layout, {args.condition}")
@@ -178,23 +189,17 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 
 def cmd_fuzz(args: argparse.Namespace) -> int:
-    from crl2rt.runtime import fuzz
+    from crl2rt.ops import fuzz
 
-    results = [fuzz.run(role, args.count, args.seed) for role in args.roles]
-    if args.json:
-        print(json.dumps(results, indent=2))
-    else:
-        for r in results:
-            print(f"crl2rt-{r['role']}: {r['sent']} datagrams in {r['seconds']:.1f} s, "
-                  f"exit {r['exit_code']}, accounted {r['accounted']} (received {r['received']}, "
-                  f"rejected {r['rejected']}, oversize {r['oversize']}), answered {r['answers']}; by reason "
-                  f"{r['rejected_by_reason']}")
-    return 0 if all(r["exit_code"] == 0 for r in results) else 1
+    results = fuzz.run(fuzz.ROLE_LINKS[args.role], args.count, args.seed, pacing=args.pacing)
+    print(json.dumps(results, indent=2) if args.json else "\n".join(map(fuzz.describe, results)))
+    return 0 if all(r["ok"] for r in results) else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crl2rt", description="CRL2RT: real-time cloud/edge RL control of a tandem-wing platform.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     base = sub.add_parser("baselines", help="run PID, APID and MRAC alone on the six conditions",
@@ -210,8 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plant integrator (default: sim.integrator from the config)")
     base.add_argument("--workers", type=positive(int), default=None,
                       help="parallel processes (default: one per core)")
-    base.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                      help="override a config value, e.g. --set plant.motor.const_motor=0.08")
+    add_set_option(base, "override a config value, e.g. --set plant.motor.const_motor=0.08")
     base.add_argument("--plot", metavar="PNG", default=None,
                       help="also write a bar chart of ours vs the paper to this PNG file")
     base.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -229,22 +233,30 @@ def build_parser() -> argparse.ArgumentParser:
                       help="operating condition (default load1-60hz)")
     demo.add_argument("--controller", choices=CONTROLLERS, default="pid",
                       help="classical controller (default pid)")
-    demo.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
-                      help="plant pacing (default lockstep)")
+    demo.add_argument("--pacing", choices=("sync", "lockstep", "realtime"), default="sync",
+                      help="sync (default): the trainer sets the pace, the actor learns as in "
+                      "process; lockstep: the plant waits for each ACTION, the trainer gets the "
+                      "CPU the loop leaves; realtime: a 2000 Hz wall clock")
     demo.add_argument("--netns", action="store_true",
                       help="three hosts for real: each role in its own network namespace, veth links "
                       "between them, HMAC on (root and iproute2; lockstep)")
     demo.add_argument("--netem", type=_netem, default=(0.0, 0.0), metavar="LOSS,DELAY_MS",
                       help="with --netns: loss fraction and delay on every link, e.g. 0.05,1 "
                       "(tc netem; the roles' fault injection where the kernel has no netem)")
-    demo.add_argument("--rt", action="store_true",
+    demo.add_argument("--rt", action=argparse.BooleanOptionalAction, default=None,
                       help="real-time layout: plant and edge pinned to the last CPU under SCHED_FIFO "
-                      "(edge above plant), the cloud on the others; needs root or CAP_SYS_NICE")
-    demo.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                      help="override a config value on every role")
+                      "(edge above plant), the cloud on the others; needs root or CAP_SYS_NICE "
+                      "(default: on in realtime pacing wherever SCHED_FIFO is permitted; --no-rt "
+                      "to run every role where the OS puts it)")
+    demo.add_argument("--seed", type=int, default=None,
+                      help="seed (default: seed from the config; the same on every role)")
+    demo.add_argument("--config", default=None, metavar="YAML",
+                      help="YAML config for every role (default: the shipped default)")
+    add_set_option(demo, "override a config value on every role")
     demo.add_argument("--faults", default=None, metavar="SPEC",
                       help="fault injection on every link, e.g. loss=0.1,dup=0.05,reorder=0.05,corrupt=0.01")
-    demo.add_argument("--run-dir", type=Path, default=None, help="default runs/demo-<time>")
+    demo.add_argument("--out", "--run-dir", dest="out", type=Path, default=None, metavar="DIR",
+                      help="the run directory (default runs/demo-<time>)")
     demo.add_argument("--json", action="store_true", help="print the report as JSON")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=cmd_demo)
@@ -259,12 +271,16 @@ def build_parser() -> argparse.ArgumentParser:
     sk.add_argument("--json", action="store_true", help="print the result as JSON")
     sk.add_argument("--quiet", action="store_true", help="no progress bar")
     sk.set_defaults(func=cmd_soak)
-    fz = sub.add_parser("fuzz", help="hostile datagrams at live roles: they must survive and count")
-    fz.add_argument("--roles", type=choices_list(("edge", "plant", "cloud")),
-                    default=["edge", "plant", "cloud"], help="comma-separated (default all three)")
+    fz = sub.add_parser("fuzz", help="hostile datagrams on every link of the live roles: they "
+                        "must survive, keep answering and count every one")
+    fz.add_argument("--role", choices=("plant", "edge", "cloud", "all"), default="all",
+                    help="whose links: plant (from the edge), edge (from the plant and from the "
+                    "cloud, a live plant beside), cloud (from the edge); default all")
     fz.add_argument("--count", type=positive(int), default=100_000,
-                    help="datagrams per role (default 100000)")
+                    help="hostile datagrams per link (default 100000)")
     fz.add_argument("--seed", type=int, default=0, help="mutation seed")
+    fz.add_argument("--pacing", choices=("lockstep", "sync", "realtime"), default="lockstep",
+                    help="the plant's and the edge's pacing (default lockstep)")
     fz.add_argument("--json", action="store_true", help="print the results as JSON")
     fz.set_defaults(func=cmd_fuzz)
     return parser

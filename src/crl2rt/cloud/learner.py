@@ -13,8 +13,9 @@ better. Every
 ``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
 It also sums, row by row, the weights it last exported (taken as what the edge ran), so that
 the composer can keep their mean over the segment (``composer.best_weights: mean``).
-``export()`` gives the actor as an edge weight blob with a new version number. The actor's rate
-is ``actor_lr`` times ``actor_lr_scale`` of the controller in the loop (``edge.controller``).
+``export()`` gives the actor as an edge weight blob with a new version number.
+The gradients are taken by hand, autograd's to the bit (``forward``/``backward`` in
+cloud/networks.py), into the flat buffers that ``FlatLion`` (cloud/lion.py) steps.
 Sans-IO: rows in, blobs out; no clock.
 """
 
@@ -24,16 +25,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch.nn.utils import parameters_to_vector, vector_to_parameters
+from torch.nn.utils import parameters_to_vector
 
 from crl2rt.cloud.composer import PolicyComposer
 from crl2rt.cloud.difficulty import LevelExponent, RowLevel
-from crl2rt.cloud.lion import ForeachLion
-from crl2rt.cloud.networks import build_actor, build_critic, export_actor
+from crl2rt.cloud.lion import FlatLion
+from crl2rt.cloud.networks import backward, build_actor, build_critic, export_actor, forward, layers
 from crl2rt.cloud.replay import ReplayBuffer
 from crl2rt.config import Config
 from crl2rt.errors import ConfigError
-from crl2rt.paper import CONTROLLERS
 from crl2rt.protocol import rows as tr
 
 
@@ -47,8 +47,8 @@ def resolve_device(name: str) -> torch.device:
 
 
 def actor_lr(cfg: Config) -> float:
-    """The actor's learning rate with the controller the edge runs (``edge.controller``)."""
-    return cfg.learner.actor_lr * cfg.learner.actor_lr_scale[CONTROLLERS.index(cfg.edge.controller)]
+    """The actor's learning rate (``learner.actor_lr``)."""
+    return cfg.learner.actor_lr
 
 
 @dataclass
@@ -75,10 +75,11 @@ class Learner:
         self.actor = build_actor(cfg).to(self.device)
         self.critic = build_critic(cfg).to(self.device)
         self.actor_lr = actor_lr(cfg)
-        self.actor_opt = ForeachLion(self.actor.parameters(), lr=self.actor_lr,
-                                     betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
-        self.critic_opt = ForeachLion(self.critic.parameters(), lr=lc.critic_lr,
-                                      betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
+        self.actor_opt = FlatLion(self.actor.parameters(), lr=self.actor_lr,
+                                  betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
+        self.critic_opt = FlatLion(self.critic.parameters(), lr=lc.critic_lr,
+                                   betas=tuple(lc.lion_betas), weight_decay=lc.weight_decay)
+        self._init_update(lc)
         self.replay = ReplayBuffer(lc.replay_size, cfg.task.state_dim, self.device, self.seed)
         self.gamma = lc.gamma
         self.composer = PolicyComposer(cfg.composer, lc.gamma, self.seed)
@@ -153,39 +154,57 @@ class Learner:
         return self.replay.size >= self.cfg.learner.start_step
 
     # -- learning ---------------------------------------------------------------------------
+    @torch.inference_mode()
     def update(self) -> bool:
         """One critic and one actor step; False (nothing done) until enough tuples exist."""
         if not self.ready:
             return False
         lc = self.cfg.learner
         b = self.replay.sample(lc.critic_batch)
-        with torch.no_grad():
-            q_next = self.critic(torch.cat((b["s2"], b["a2"]), 1)).squeeze(1)
-            target = b["r"] + self.gamma * (1.0 - b["done"]) * q_next
-        q = self.critic(torch.cat((b["s"], b["a"]), 1)).squeeze(1)
-        critic_loss = torch.mean((q - target) ** 2)
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        self._critic_step(b)
+        self._actor_step(b["s"][: lc.actor_batch])
+        self.counters.updates += 1
+        return True
+
+    def _critic_step(self, b: dict[str, torch.Tensor]) -> None:
+        """Lion on mean (Q(s, a) - r - gamma (1 - done) Q(s', a'))^2, the target held fixed."""
+        net = self._critic_net
+        q_next = forward(net, b["sa2"]).squeeze(1)
+        # r + gamma (1 - done) q_next, in the order Python evaluates it (constants 0-dim tensors)
+        target = torch.sub(self._one, b["done"]).mul_(self._gamma).mul_(q_next).add_(b["r"])
+        inputs: list[torch.Tensor] = []
+        q = forward(net, b["sa"], inputs)
+        self._td = q.squeeze(1) - target
+        backward(net, inputs, q, (self._td * self._dloss_dtd).unsqueeze(1), self._critic_grads)
         self.critic_opt.step()
 
-        if lc.actor_lr_half_life_steps:  # annealed with the edge's ε_TICP, on the same clock
-            lr = self.actor_lr * 0.5 ** (self.counters.rows / lc.actor_lr_half_life_steps)
-            for group in self.actor_opt.param_groups:
-                group["lr"] = lr
-        s = b["s"][: lc.actor_batch]
-        actor_loss = self.critic(torch.cat((s, self.actor(s)), 1)).mean()
-        self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
+    def _actor_step(self, s: torch.Tensor) -> None:
+        """Lion on mean Q(s, mu(s)) through the critic just stepped (its own gradients unused)."""
+        inputs: list[torch.Tensor] = []
+        mu = forward(self._actor_net, s, inputs)
+        critic_inputs: list[torch.Tensor] = []
+        self._q_mu = q = forward(self._critic_net, torch.cat((s, mu), 1), critic_inputs)
+        dx = backward(self._critic_net, critic_inputs, q, self._dloss_dq, need_input=True)
+        backward(self._actor_net, inputs, mu, dx[:, s.shape[1]:], self._actor_grads)
         self.actor_opt.step()
-        self.counters.updates += 1
-        self._losses = (critic_loss.detach(), actor_loss.detach())
-        return True
+
+    def _init_update(self, lc) -> None:
+        """The networks as layers, their gradients' views in FlatLion's buffer, and the loss
+        gradients autograd would start from: its MeanBackward (1/n) times PowBackward's 2."""
+        self._actor_net, self._critic_net = layers(self.actor), layers(self.critic)
+        self._actor_grads = [(layer.weight.grad, layer.bias.grad) for layer in self._actor_net]
+        self._critic_grads = [(layer.weight.grad, layer.bias.grad) for layer in self._critic_net]
+        self._one = one = torch.ones((), device=self.device)
+        self._gamma = torch.tensor(lc.gamma, dtype=torch.float32, device=self.device)
+        self._dloss_dtd = one.expand(lc.critic_batch) / lc.critic_batch * 2.0
+        self._dloss_dq = one.expand(lc.actor_batch, 1) / lc.actor_batch
 
     def losses(self) -> tuple[float, float]:
         """Critic and actor losses of the last update (syncs the device: not per step)."""
         if self.counters.updates == 0:
             return self.last_losses
-        return float(self._losses[0]), float(self._losses[1])
+        with torch.no_grad():
+            return float(torch.mean(self._td ** 2)), float(self._q_mu.mean())
 
     # -- weights ----------------------------------------------------------------------------
     def export(self) -> tuple[bytes, int]:
@@ -200,9 +219,13 @@ class Learner:
         return parameters_to_vector(self.actor.parameters()).detach().cpu().numpy().astype(np.float64)
 
     def _set_theta(self, theta: np.ndarray) -> None:
+        """Copied into the parameters, never rebinding them: they live in FlatLion's buffer."""
         vec = torch.as_tensor(theta, dtype=torch.float32, device=self.device)
         with torch.no_grad():
-            vector_to_parameters(vec, self.actor.parameters())
+            n = 0
+            for p in self.actor.parameters():
+                p.copy_(vec[n:n + p.numel()].view_as(p))
+                n += p.numel()
 
     def act(self, state: np.ndarray) -> np.ndarray:
         """mu(state) in torch (the parity reference for the edge's NumPy actor)."""

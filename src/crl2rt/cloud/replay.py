@@ -4,7 +4,10 @@ Built from the edge's transition rows (``protocol/rows.py``): consecutive rows k
 life make the tuple (s_k, a_k, r_k = c_{k+1}, s_{k+1}, a_{k+1}) whichever controller acted
 (Eq. 41: the next action actually taken), ``done`` when row k+1 flags damage. A row after a
 gap or after a damage reset starts a new chain. A ring of ``capacity`` tuples (2000, the
-paper's); sampling is uniform with replacement from a seeded torch generator.
+paper's); sampling is uniform with replacement from a seeded torch generator. A batch is
+gathered from strided views of the ring straight into contiguous buffers kept per batch size
+([s, a] and [s', a'] whole, as the critic takes them), valid until the next ``sample`` of
+its size.
 """
 
 from __future__ import annotations
@@ -31,6 +34,13 @@ class ReplayBuffer:
         self._has_prev = False
         self.generator = torch.Generator(device=device)
         self.generator.manual_seed(seed)
+        lay = self.layout
+        assert lay.state.stop == lay.action.start  # [s, a] is one slice of a row
+        sa = slice(lay.state.start, lay.action.stop)
+        # what a batch gathers: [s, a] of row k, [s', a'] and r, done of row k + 1
+        self._columns = {"sa": self._rows[:, 0, sa], "sa2": self._rows[:, 1, sa],
+                         "r": self._rows[:, 1, tr.COST], "done": self._rows[:, 1, tr.DAMAGE]}
+        self._batches: dict[int, dict[str, torch.Tensor]] = {}
 
     def observe(self, row: np.ndarray) -> bool:
         """Take the next transition row; True if it completed a tuple."""
@@ -48,13 +58,23 @@ class ReplayBuffer:
         return made
 
     def sample(self, batch: int) -> dict[str, torch.Tensor]:
-        """A batch of tuples: s, a, r, s2, a2, done (float32 tensors on the device)."""
+        """A batch of tuples: s, a, r, s2, a2, done, and sa = [s, a], sa2 = [s2, a2] (float32
+        on the device, in buffers that the next ``sample(batch)`` overwrites)."""
+        if batch not in self._batches:
+            self._batches[batch] = self._batch_buffers(batch)
+        out = self._batches[batch]
         idx = torch.randint(0, self.size, (batch,), generator=self.generator, device=self.device)
-        rows = torch.index_select(self._rows, 0, idx)  # = self._rows[idx], 4x faster here
-        now, nxt = rows[:, 0], rows[:, 1]
-        s, a = self.layout.state, self.layout.action
-        return {"s": now[:, s], "a": now[:, a], "r": nxt[:, tr.COST], "s2": nxt[:, s],
-                "a2": nxt[:, a], "done": nxt[:, tr.DAMAGE]}
+        for name, column in self._columns.items():  # index_select: 4x faster than indexing here
+            torch.index_select(column, 0, idx, out=out[name])
+        return out
+
+    def _batch_buffers(self, batch: int) -> dict[str, torch.Tensor]:
+        n = self.layout.state.stop - self.layout.state.start
+        with torch.inference_mode(False):  # normal tensors, whoever samples first
+            out = {name: column.new_empty((batch, *column.shape[1:]))
+                   for name, column in self._columns.items()}
+            return {**out, "s": out["sa"][:, :n], "a": out["sa"][:, n:],
+                    "s2": out["sa2"][:, :n], "a2": out["sa2"][:, n:]}
 
     def state_dict(self) -> dict:
         return {"rows": self._rows.cpu(), "size": self.size, "head": self.head,

@@ -1,8 +1,9 @@
 """The configuration schema: one frozen dataclass per section, each field's range, unit, source.
 
 Values live in YAML only (``configs/default.yaml`` plus one overlay per operating condition);
-this module says what each value means and what is valid (``param``); ``loader`` reads and
-checks the YAML against it. Sources: paper / flappy / lit / calibrated / assumed / derived.
+this module says what each value means and what is valid (``param``); ``loader`` reads the
+YAML and ``validate`` checks it against this. Sources: paper / flappy / lit / calibrated /
+assumed / derived.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from crl2rt.config.validate import apply_overrides, build
 from crl2rt.errors import ConfigError
+from crl2rt.paper import CONTROLLERS
 
 SOURCES = ("paper", "flappy", "lit", "calibrated", "assumed", "derived")
 
@@ -232,19 +235,26 @@ class NetworkConfig:
 class EdgeConfig:
     """The time-interleaved edge (Alg. 1, Eq. 55)."""
 
-    controller: str = param(choices=("pid", "apid", "mrac"), source="paper")
+    controller: str = param(choices=CONTROLLERS, source="paper")
     classical_steps: int = param(lo=1, hi=1000, source="paper")
     actor_steps: int = param(lo=0, hi=1000, source="paper")
     ticp: float = param(lo=0, hi=1, source="calibrated")
     ticp_mode: str = param(choices=("additive", "relative"), source="calibrated")
-    ticp_half_life_steps: int = param(lo=0, hi=10**9, source="assumed")
     actor_mode: str = param(choices=("direct", "residual", "gain"), source="calibrated")
     shield_deg: float = param(lo=0, hi=180, source="assumed", unit="deg")
     gc_freeze: bool = param(source="assumed")
+    # the performance guard (edge/guard.py): relative tracking error over windows of this many
+    # steps under the actor against the classical controller's (0 = off); each window starts
+    # settle steps after a switch; a trip when worse by the margins; the actor then held off
+    guard_window_steps: int = param(lo=0, hi=1_000_000, source="calibrated", unit="steps")
+    guard_settle_steps: int = param(lo=0, hi=1_000_000, source="calibrated", unit="steps")
+    guard_margin: float = param(lo=0, hi=100, source="calibrated")
+    guard_margin_abs: float = param(lo=0, hi=100, source="calibrated")
+    guard_hold_steps: int = param(lo=1, hi=10**9, source="assumed", unit="steps")
 
 
 # ---------------------------------------------------------------------------------------------
-# The cloud: learner, composer, and how the in-process runner paces them
+# The cloud: learner, composer, and its update and publish cadence (roles/cloud.py)
 
 
 @dataclass(frozen=True)
@@ -253,10 +263,6 @@ class LearnerConfig:
 
     gamma: float = param(lo=0, hi=0.999, source="paper")
     actor_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
-    # factor on actor_lr with each classical controller (pid, apid, mrac: paper.CONTROLLERS),
-    # the one named by edge.controller (a condition file may set it per frequency)
-    actor_lr_scale: tuple[float, ...] = param(lo=0, lo_open=True, hi=1000, length=3,
-                                              source="calibrated")
     critic_lr: float = param(lo=0, lo_open=True, hi=1, source="calibrated")
     lion_betas: tuple[float, ...] = param(lo=0, hi=0.9999, length=2, source="lit")
     weight_decay: float = param(lo=0, hi=10, source="assumed")
@@ -264,7 +270,6 @@ class LearnerConfig:
     critic_batch: int = param(lo=1, hi=65536, source="paper")
     actor_batch: int = param(lo=1, hi=65536, source="paper")
     start_step: int = param(lo=1, hi=10_000_000, source="paper")
-    actor_lr_half_life_steps: int = param(lo=0, hi=10**9, source="assumed")
     init_gain: float = param(lo=0, lo_open=True, hi=10, source="paper")
     output_init_scale: float = param(lo=0, hi=10, source="calibrated")
     device: str = param(choices=("auto", "cpu", "cuda"), source="assumed")
@@ -301,7 +306,7 @@ class ComposerConfig:
 
 @dataclass(frozen=True)
 class RunnerConfig:
-    """The in-process runner's stand-ins for the asynchronous system."""
+    """The cloud core's cadence, in every driver: updates owed per row, updates per publication."""
 
     updates_per_step: float = param(lo=0, hi=64, source="assumed")
     publish_every: int = param(lo=1, hi=10_000_000, source="assumed")
@@ -336,14 +341,12 @@ class Config:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def for_controller(self, name: str) -> Config:
-        """This config with ``edge.controller`` = ``name``: the classical controller in the loop,
-        which the learner's settings follow (``learner.actor_lr_scale``)."""
+        """This config with ``edge.controller`` = ``name``: the classical controller in the loop
+        (in the config hash, so a cloud learning for another controller is refused)."""
         return self if self.edge.controller == name else self.replace(**{"edge.controller": name})
 
     def replace(self, **overrides: Any) -> Config:
         """A copy with dotted-key overrides applied and validated, e.g. ``{"sim.integrator": "radau"}``."""
-        from crl2rt.config.loader import apply_overrides, build
-
         data = self.to_dict()
         apply_overrides(data, overrides)
         return build(Config, data)

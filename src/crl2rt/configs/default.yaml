@@ -112,16 +112,21 @@ edge:                      # time-interleaving, Alg. 1
   actor_steps: 1           # actor steps per cycle (odd k); 0 = classical only        [paper]
   ticp: 0.3                # ε_TICP, Eq. 55: perturbation drawn uniformly in [-ε, ε]      [calibrated]
   ticp_mode: relative      # relative: a (1 + u), the controller's capability scaled | additive: a + u [calibrated]
-  ticp_half_life_steps: 0  # ε_TICP halves every this many steps; 0 = constant               [assumed]
   actor_mode: residual     # residual: added to the controller's action | direct: the action (Eq. 39) | gain [calibrated]
   shield_deg: 45.0         # actor's turn given to the classical controller while |E| > this; 0 = off [assumed]
   gc_freeze: true          # gc.freeze() after start-up, collector off in the loop
+  # performance guard (edge/guard.py, docs/reliability.md): trip when the relative tracking
+  # error sum c / sum l over a window under the actor exceeds the classical one's (1 + margin)
+  # + margin_abs. PID 60 Hz: classical 0.34-0.38 per window, learning <= 0.42, saturating 0.52-0.75
+  guard_window_steps: 200  # 0.1 s: 6 flap cycles at 60 Hz, 2 at 20 Hz; 0 = off               [calibrated]
+  guard_settle_steps: 50   # steps after a switch actor <-> classical left out of both windows [calibrated]
+  guard_margin: 0.25       # relative margin over the classical ratio                         [calibrated]
+  guard_margin_abs: 0.02   # absolute margin (MRAC's own windows vary 0.003-0.022 at 20 Hz)   [calibrated]
+  guard_hold_steps: 1000   # 0.5 s classical after a trip, doubled per trip in a row (<= 64x) [assumed]
 
 learner:                   # Section VI-B
   gamma: 0.9               # discount                                         [paper]
   actor_lr: 3.0e-6         # Lion; the paper's 0.015 damages the plant here (docs/learning.md) [calibrated]
-  actor_lr_scale: [1.0, 1.0, 1.0]  # factor on actor_lr with pid, apid, mrac (edge.controller);
-                           # APID x2 at 40/60 Hz was tried and not adopted (docs/learning.md) [calibrated]
   critic_lr: 3.0e-4        # Lion; the paper's 0.0015 likewise                [calibrated]
   lion_betas: [0.9, 0.99]  # lion-pytorch defaults                            [lit]
   weight_decay: 0.0
@@ -129,7 +134,6 @@ learner:                   # Section VI-B
   critic_batch: 512        #                                                  [paper]
   actor_batch: 16          #                                                  [paper]
   start_step: 10           # training starts once this many transitions exist [paper]
-  actor_lr_half_life_steps: 0  # actor_lr halves every this many transitions; 0 = constant [assumed]
   init_gain: 1.0           # Xavier-uniform gain, zero biases                 [paper]
   output_init_scale: 0.01  # extra factor on the actor's last layer at init: starts near zero [calibrated]
   device: auto             # auto | cpu | cuda
@@ -156,6 +160,6 @@ composer:                  # Alg. 2
                            # segment: p = 1 (linear) or fitted online (fit; docs/learning.md) [calibrated]
   level_fit_blocks: 8      # the fit compares blocks of one amplitude hold within groups of this many [assumed]
 
-runner:                    # in-process stand-ins for the asynchronous cloud
+runner:                    # the cloud core's cadence, in every driver (roles/cloud.py)
   updates_per_step: 1.0    # learner updates per control step (update-to-data ratio)
   publish_every: 50        # learner updates between weight publications to the edge

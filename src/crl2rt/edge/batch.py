@@ -31,6 +31,11 @@ class RowBatch:
     def full(self) -> bool:
         return self.count == len(self.rows)
 
+    @property
+    def last_step(self) -> int:
+        """The step of the newest row held (-1 if none)."""
+        return int(self.rows["step"][self.count - 1]) if self.count else -1
+
     def add(self, row: np.ndarray) -> None:
         """Pack the edge's float64 row; the caller sends ``take()`` first when ``full``."""
         messages.pack_row(row, self.layout, self.rows[self.count])

@@ -8,16 +8,20 @@ actor). Safety: every action is clamped to [-1, 1]; an actor output that is not 
 replaced by the classical action for that step and counted (``fallbacks``), and so is the
 actor's turn while some wing's tracking error exceeds ``edge.shield_deg`` (``shielded``).
 In the classical slots the classical action is perturbed by u, drawn per wing uniformly in
-[-ε, ε] (ε_TICP, Eq. 55): a (1 + u) (``edge.ticp_mode: relative``) or a + u (``additive``),
-ε halving every ``edge.ticp_half_life_steps`` if set. In the actor slots the actor's output
+[-ε, ε] (ε_TICP, Eq. 55): a (1 + u) (``edge.ticp_mode: relative``) or a + u (``additive``).
+In the actor slots the actor's output
 is the action (``edge.actor_mode: direct``, Eq. 39), or is added to the controller's own
 action for that step (``residual``) or scales it (``gain``); the transition row then carries
 the action in the actor's terms (the deviation from the controller's action, or the gain).
 New weights are validated by ``offer_weights`` off the per-step path and installed by one
 reference swap in the next classical slot (Eq. 37); the previous version is kept for
-``rollback``. Over the wire the plant reports the action it applied over each step; where it
+``rollback``; a version outside 1..MAX_VERSION, or not newer than any offered before, is
+refused. Over the wire the plant reports the action it applied over each step; where it
 held an older one (a missed deadline), ``take_applied`` puts that one into the state history and
-the controller's model and gives the last row's action amended to it.
+the controller's model and gives the last row's action amended to it. The performance guard
+(edge/guard.py) sees every step's cost and holds the actor off, classical-only, when the
+weights do clearly worse than the classical controller alone (``guard_trips``, ``report()``).
+A sensor angle that is not finite or beyond ``MAX_ANGLE_RAD`` is replaced by the last good one.
 
 Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
 with the ``timer`` the entry point passes (``time.perf_counter_ns``) or not at all. After
@@ -36,16 +40,19 @@ import numpy as np
 from crl2rt.config import Config
 from crl2rt.control.actor import ActorWeights, NumpyActor, decode_blob
 from crl2rt.control.controllers import Controller, make_controller
-from crl2rt.control.cost import damage_limit_rad, is_damage, tracking_cost
+from crl2rt.control.cost import damage_limit_rad, is_damage
 from crl2rt.control.cpg import CPG
 from crl2rt.control.state import StateBuilder
 from crl2rt.edge.applied import AS_CHOSEN, INVALID, MAX_AMEND_GAP, amend_applied
+from crl2rt.edge.guard import PROBE, TRIP, Guard
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import ConfigError, WeightBlobError
 from crl2rt.protocol import rows as tr
+from crl2rt.protocol.messages import MAX_VERSION
 
 TICP_BLOCK = 4096  # perturbation offsets drawn per refill
 MAX_SKIP = 2000  # readings lost in a row beyond which the node restarts the life (1 s at 2 kHz)
+MAX_ANGLE_RAD = 4 * math.pi  # a flap angle beyond two turns is no reading (damage is at 90° off)
 
 
 ACTOR_MODES = ("direct", "residual", "gain")  # edge.actor_mode, numbered for the kernel
@@ -67,14 +74,26 @@ def _apply_actor(action: np.ndarray, base: np.ndarray, mode: int) -> bool:
 
 @numba.njit(cache=True)
 def _copy_finite(src: np.ndarray, dst: np.ndarray) -> int:
-    """dst[i] = src[i] where finite; the number of values that were not."""
+    """dst[i] = src[i] where finite and within ±MAX_ANGLE_RAD; the number of values that were not."""
     bad = 0
     for i in range(dst.shape[0]):
-        if math.isfinite(src[i]):
+        if math.isfinite(src[i]) and abs(src[i]) <= MAX_ANGLE_RAD:
             dst[i] = src[i]
         else:
             bad += 1
     return bad
+
+
+@numba.njit(cache=True)
+def _cost_and_level(ref: np.ndarray, phi: np.ndarray, scale: float) -> tuple[float, float]:
+    """c_k = λ Σ|r_k,i − φ_k,i| (Eq. 17, as control/cost.py's tracking_cost) and the guard's
+    level ℓ_k = λ Σ|r_k,i| (the cost of not moving), in one call."""
+    total = 0.0
+    level = 0.0
+    for i in range(4):
+        total += abs(ref[i] - phi[i])
+        level += abs(ref[i])
+    return scale * total, scale * level
 
 
 @numba.njit(cache=True)
@@ -103,6 +122,8 @@ class EdgeCounters:
     rejected_blobs: int = 0
     unapplied: int = 0  # steps whose action the plant did not apply (it held an older one)
     bad_applied: int = 0  # applied actions reported that were no valid action (ignored)
+    guard_trips: int = 0  # weights the performance guard found clearly worse than classical
+    guard_probes: int = 0  # actor held off to measure the classical baseline first
 
 
 class EdgeNode:
@@ -156,22 +177,30 @@ class EdgeNode:
         self.version = 0
         self.previous: tuple[ActorWeights, int] | None = None
         self.pending: tuple[ActorWeights, int] | None = None
+        self.newest_offered = 0  # versions up to this one are refused (rolled back ones too)
+        self.guard = self._make_guard()
         self.last_now = 0.0
         self.reset(np.zeros(tr.N_ACTIONS))
 
     # -- state ------------------------------------------------------------------------------
     @property
     def mode(self) -> str:
-        """classical-only (forced), waiting (no weights yet) or interleaved."""
-        if self.forced_classical:
+        """classical-only (forced, or held by the guard), waiting (no weights yet) or interleaved."""
+        if self.forced_classical or self.guard.holding:
             return "classical-only"
         return "waiting" if self.active is None else "interleaved"
 
     def report(self) -> dict:
-        """Mode, weight version in force, counters and the per-stage latency summary."""
+        """Mode, weight version in force, counters, the guard and the per-stage latency summary."""
         return {"mode": self.mode, "weight_version": self.version,
                 "pending_version": self.pending[1] if self.pending else None,
-                "counters": vars(self.counters).copy(), "latency": self.telemetry.summary()}
+                "counters": vars(self.counters).copy(), "guard": self.guard.report(),
+                "latency": self.telemetry.summary()}
+
+    def _make_guard(self) -> Guard:
+        e = self.cfg.edge
+        return Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin,
+                     e.guard_margin_abs, e.guard_hold_steps)
 
     def warm_up(self) -> None:
         """Run every per-step path once (compiling the numba kernels), then start afresh.
@@ -180,7 +209,8 @@ class EdgeNode:
         compile on a machine whose kernel cache is cold.
         """
         saved = (self.active, self.version, self.previous, self.pending, self.forced_classical)
-        counters = self.counters
+        counters, guard = self.counters, self.guard
+        self.guard = self._make_guard()
         rng_state, offsets, index = self._rng.bit_generator.state, self._offsets.copy(), self._offset_index
         self.counters = EdgeCounters()
         if self.active is None:
@@ -192,7 +222,7 @@ class EdgeNode:
         for k in range(4):
             self.step(k, np.zeros(tr.N_ACTIONS), 0.0)
         self.active, self.version, self.previous, self.pending, self.forced_classical = saved
-        self.counters = counters
+        self.counters, self.guard = counters, guard
         self._rng.bit_generator.state = rng_state
         self._offsets[:] = offsets
         self._offset_index = index
@@ -208,7 +238,9 @@ class EdgeNode:
         """Start a (new) life at sensor step ``step_index`` with the plant resting at ``phi``."""
         self.cpg.reset()
         self.controller.reset()
-        self._phi[:] = phi
+        self._phi[:] = 0.0  # at rest, unless the reading says otherwise with a valid angle
+        if _copy_finite(np.asarray(phi, dtype=np.float64), self._phi):
+            self.counters.bad_sensor += 1
         self.states.reset(self._phi)
         self._last_action[:] = 0.0
         self._origin = step_index  # sensor step that maps to CPG step 0
@@ -220,10 +252,13 @@ class EdgeNode:
         """Validate a blob off the step path and stage it for the next classical slot.
 
         Raises WeightBlobError (counted; the active weights stay) for a malformed blob, one that
-        does not match the configured network, or a version not newer than the newest held.
+        does not match the configured network, a version outside 1..MAX_VERSION, or one not
+        newer than every version offered before (a rolled-back version is not taken again).
         """
-        newest = max(self.version, self.pending[1] if self.pending else 0)
+        newest = self.newest_offered
         try:
+            if not 1 <= version <= MAX_VERSION:
+                raise WeightBlobError(f"weight version {version} outside 1..{MAX_VERSION}")
             if version <= newest:
                 raise WeightBlobError(f"weight version {version} is not newer than {newest}")
             weights = decode_blob(blob, self.shape)
@@ -231,6 +266,7 @@ class EdgeNode:
             self.counters.rejected_blobs += 1
             raise
         self.pending = (weights, version)
+        self.newest_offered = version
 
     def rollback(self) -> bool:
         """Stage the previous version for re-installation; False if there is none."""
@@ -303,11 +339,20 @@ class EdgeNode:
         t1 = timer() if timer else 0
 
         row = self.transition
-        row[tr.COST] = tracking_cost(ref, phi, self.cost_scale)
+        cost, level = _cost_and_level(ref, phi, self.cost_scale)
+        row[tr.COST] = cost
         damage = is_damage(ref, phi, self.damage_limit)
         row[tr.DAMAGE] = 1.0 if damage else 0.0
         if damage:
             c.damage += 1
+        guard = self.guard
+        if guard.enabled:  # the cost of the actions so far, before this step's
+            in_force = self.active is not None and not self.forced_classical
+            event = guard.observe(cost, level, in_force, self.version, step_index)
+            if event == TRIP:
+                c.guard_trips += 1
+            elif event == PROBE:
+                c.guard_probes += 1
         t2 = timer() if timer else 0
 
         self.states.push(phi, self._last_action)
@@ -316,7 +361,7 @@ class EdgeNode:
         t3 = timer() if timer else 0
 
         action = self.action
-        actor_slot = (not self.forced_classical and self.active is not None
+        actor_slot = (not self.forced_classical and self.active is not None and not guard.holding
                       and (step_index - self._origin) % self.cycle >= self.classical_steps)
         if actor_slot:
             shielded = self.shield_rad > 0.0 and is_damage(ref, phi, self.shield_rad)
@@ -351,7 +396,8 @@ class EdgeNode:
             t4 = timer() if timer else 0
             if installing:
                 self._record(self._stage["weight_install"], t4 - t3)
-            self._classical(step_index, ref, phi, action, perturb=not self.forced_classical)
+            self._classical(step_index, ref, phi, action,
+                            perturb=not (self.forced_classical or guard.holding))
             source = tr.SOURCE_CLASSICAL
             c.classical += 1
             t5 = timer() if timer else 0
@@ -395,14 +441,9 @@ class EdgeNode:
         elif self._gain:
             self._row_action[:] = 0.0
 
-    def ticp_now(self) -> float:
-        """ε_TICP at this point of the life: halved every ``edge.ticp_half_life_steps``."""
-        half_life = self.cfg.edge.ticp_half_life_steps
-        return self.ticp * 0.5 ** (self.counters.steps / half_life) if half_life else self.ticp
-
     def _refill_offsets(self) -> None:
         g = self._offsets
-        eps = self.ticp_now()  # constant over one block of draws
+        eps = self.ticp
         self._rng.random(out=g)
         g *= 2.0 * eps
         g -= eps

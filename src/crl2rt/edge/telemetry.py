@@ -73,7 +73,7 @@ class StageTelemetry:
         out: dict[str, dict[str, float]] = {}
         for name, i in self.index.items():
             out[name] = {
-                "count": float(self.counts[i].sum()),
+                "count": int(self.counts[i].sum()),
                 "median_us": self.quantile(i, 0.5) * 1e6,
                 "p99_us": self.quantile(i, 0.99) * 1e6,
                 "p999_us": self.quantile(i, 0.999) * 1e6,

@@ -112,11 +112,16 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
         from crl2rt.experiment.sb3 import run_sb3
 
         costs, damage, updates = run_sb3(cell.agent, cfg, cell.steps, cell.seed, progress)
-    else:
-        from crl2rt.runtime import runner
+    elif cell.mode == "classical":  # the fast path, equal to the cores' (tests/drivers/)
+        from crl2rt.drivers.classical import run_classical
 
-        log = runner.run(cfg, cell.agent, cell.steps, classical_only=cell.mode == "classical",
-                         device="cpu", progress=(lambda n, _info: progress(n)) if progress else None)
+        alone = run_classical(cfg, cell.agent, cell.steps, progress=progress)
+        costs, damage, updates = alone.costs, alone.damage_events, 0
+    else:
+        from crl2rt.drivers import inprocess
+
+        log = inprocess.run(cfg, cell.agent, cell.steps, pacing="sync", device="cpu",
+                            progress=(lambda n, _info: progress(n)) if progress else None)
         costs, damage, updates = log.costs, log.damage_events, log.updates
         branches = log.learner.get("branches", {})
         exponent = log.learner.get("level_exponent")

@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from crl2rt.experiment.cells import Cell, finished, run_cell, save_cell
-from crl2rt.runtime.pool import interruptible_pool
+from crl2rt.experiment.pool import interruptible_pool
+from crl2rt.extras import require_extras
 
 # relative wall time per step on this machine (crl2rt experiment, quick preset): for ordering
 COST_PER_STEP = {"rl": 3.0, "crl2rt": 1.0, "classical": 0.03}
@@ -133,10 +134,9 @@ def _drain(q, bars: _Bars) -> None:
 
 
 def _run_ray(todo: list[Cell], cells_dir: Path, address: str, bars: _Bars, done) -> None:
-    try:
-        import ray
-    except ImportError as exc:
-        raise RuntimeError("--ray needs Ray: pip install -e '.[ray]'") from exc
+    require_extras("crl2rt experiment --ray", "ray")
+    import ray
+
     started_here = not ray.is_initialized()
     if started_here:
         ray.init(address=None if address == "local" else address, include_dashboard=False,

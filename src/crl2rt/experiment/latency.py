@@ -26,7 +26,7 @@ PAPER_SLOWEST_HZ = 2534.21
 
 def measure(steps: int = 20_000, condition: str = "load1-60hz", progress=None) -> dict[str, Any]:
     from crl2rt.bench import edge as bench_edge
-    from crl2rt.runtime.demo import run_demo
+    from crl2rt.ops.demo import run_demo
 
     in_process = bench_edge.run(steps, condition)["stages"]
     with tempfile.TemporaryDirectory() as tmp:

@@ -13,17 +13,17 @@ from __future__ import annotations
 import numpy as np
 
 from crl2rt.config import Config
+from crl2rt.extras import require_extras
 
 
 def run_sb3(agent: str, cfg: Config, steps: int, seed: int, progress=None):
     """Train ``agent`` (td3 or sac) for ``steps`` steps; (per-step cost, damage events, updates)."""
-    try:
-        import torch
-        from stable_baselines3 import SAC, TD3
-        from stable_baselines3.common.callbacks import BaseCallback
-        from stable_baselines3.common.noise import NormalActionNoise
-    except ImportError as exc:
-        raise RuntimeError("TD3/SAC cells need stable-baselines3: pip install -e '.[rl]'") from exc
+    require_extras("a TD3/SAC cell", "cloud", "rl")
+    import torch
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
     from crl2rt.plant.env import TandemWingEnv
 
     torch.set_num_threads(1)

@@ -12,6 +12,8 @@ from crl2rt.config import Config, load_config
 from crl2rt.control.cost import damage_limit_rad, is_damage, tracking_cost
 from crl2rt.control.cpg import CPG
 from crl2rt.control.state import StateBuilder
+from crl2rt.errors import ConfigError
+from crl2rt.plant.render import WingTraces
 from crl2rt.plant.simulator import Plant
 
 # Scaled angles beyond 4 (360 deg) are far past damage (|E| > 90 deg ends the episode first).
@@ -66,19 +68,33 @@ class TandemWingEnv(gym.Env):
     ## Arguments
 
     ``gymnasium.make("crl2rt/TandemWing-v0", condition="load1-60hz", integrator=None,
-    config=None)``: ``condition`` is one of the six operating conditions (``load{1,2}-{20,40,60}hz``),
-    ``integrator`` ``"fast"`` (default) or ``"radau"`` (the SciPy reference), ``config`` a
-    ``Config`` to use instead of the shipped defaults.
+    config=None, render_mode=None)``: ``condition`` is one of the six operating conditions
+    (``load{1,2}-{20,40,60}hz``), ``integrator`` ``"fast"`` (default) or ``"radau"`` (the SciPy
+    reference), ``config`` a ``Config`` to use instead of the shipped defaults, ``render_mode``
+    None or ``"rgb_array"``.
 
     ``info`` holds ``cost``, ``errors`` (the four E_i, rad), ``damage`` and ``time``.
+
+    ## Rendering
+
+    ``"rgb_array"``: ``render()`` returns a 320 x 512 RGB uint8 frame with one panel per wing,
+    φ_i against φ_exp,i over the last 0.1 s (200 steps), the ±90° damage limit marked
+    (``plant/render.py``). ``render_fps`` is the control rate, one frame per step (2000).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 2000}
 
     def __init__(self, condition: str = "load1-60hz", integrator: str | None = None,
-                 config: Config | None = None) -> None:
+                 config: Config | None = None, render_mode: str | None = None) -> None:
         super().__init__()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError("render_mode", render_mode,
+                              f"valid render modes are None and {self.metadata['render_modes']}")
+        self.render_mode = render_mode
         self.cfg = config if config is not None else load_config(condition=condition)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.cfg.sim.dt)}
+        self._traces = (WingTraces(self.cfg.sim.dt, self.cfg.task.damage_deg)
+                        if render_mode == "rgb_array" else None)
         self.plant = Plant(self.cfg, integrator)
         self.cpg = CPG(self.cfg)
         self.state = StateBuilder(self.cfg.task)
@@ -103,6 +119,9 @@ class TandemWingEnv(gym.Env):
         phi = self.plant.reset()
         self.state.reset(phi)
         errors = self.cpg.current - phi
+        if self._traces is not None:
+            self._traces.reset()
+            self._traces.record(self.cpg.current, phi)
         return self._observation(), {"cost": 0.0, "errors": errors, "damage": False,
                                      "time": 0.0}
 
@@ -115,5 +134,15 @@ class TandemWingEnv(gym.Env):
         cost = tracking_cost(ref, phi, self._scale)
         damage = is_damage(ref, phi, self._limit)
         self.state.push(phi, self._action)
+        if self._traces is not None:
+            self._traces.record(ref, phi)
         info = {"cost": cost, "errors": ref - phi, "damage": damage, "time": self.plant.time}
         return self._observation(), -cost, damage, False, info
+
+    def render(self) -> np.ndarray | None:
+        """The ``rgb_array`` frame of the last 0.1 s; None (with Gymnasium's warning) without a mode."""
+        if self._traces is None:
+            gym.logger.warn("render() called without a render_mode; make the env with "
+                            "render_mode='rgb_array'")
+            return None
+        return self._traces.frame()

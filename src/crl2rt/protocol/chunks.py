@@ -3,8 +3,10 @@
 Each chunk carries (version, index, count, blob length, SHA-256 of the whole blob) and up to
 ``chunk_size`` bytes. The reassembler holds one version at a time: a chunk of a newer
 version discards a half-received older one; chunks of older versions, or that disagree with
-the version's count/length/digest, are rejected (counted). When every index is present the
-blob is joined, its length and digest checked, and returned once.
+the version's count/length/digest, are rejected (counted). The bytes held never exceed the
+declared blob length (``max_blob`` at most): a chunk that would pass it is ``too_large``, so a
+peer cannot make the edge hold 65 535 full datagrams for a small blob. When every index is
+present the blob is joined, its length and digest checked, and returned once.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ class Reassembler:
         self.completed = 0  # newest version delivered
         self._parts: dict[int, bytes] = {}
         self._meta: tuple[int, int, bytes] | None = None
+        self._held = 0  # bytes in _parts
         self.rejected: Counter[str] = Counter()
         self.superseded = 0
 
@@ -51,14 +54,19 @@ class Reassembler:
             if self._parts:
                 self.superseded += 1
             self.version, self._parts, self._meta = version, {}, (count, blob_len, digest)
+            self._held = 0
         if self._meta != (count, blob_len, digest):
             self.rejected["inconsistent"] += 1
             return None
-        self._parts[index] = data
+        held = self._held - len(self._parts.get(index, b"")) + len(data)
+        if held > blob_len:
+            self.rejected["too_large"] += 1
+            return None
+        self._parts[index], self._held = data, held
         if len(self._parts) < count:
             return None
         blob = b"".join(self._parts[i] for i in range(count))
-        self._parts = {}
+        self._parts, self._held = {}, 0
         if len(blob) != blob_len or hashlib.sha256(blob).digest() != digest:
             self.rejected["digest"] += 1
             self.version = self.completed

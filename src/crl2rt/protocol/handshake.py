@@ -18,21 +18,29 @@ from crl2rt.protocol import wire
 ROLES = ("plant", "edge", "cloud")
 
 
-def hello(role: str, config_hash: str, name: str = "", session: int | None = None) -> dict:
+def hello(role: str, config_hash: str, name: str = "", session: int | None = None,
+          pacing: str | None = None) -> dict:
+    """``pacing``: the plant's and the edge's (they must agree); the cloud has none."""
     if session is None:
         session = secrets.randbits(63)
-    return {"protocol": wire.VERSION, "role": role, "config_hash": config_hash, "name": name,
-            "session": session}
+    fields = {"protocol": wire.VERSION, "role": role, "config_hash": config_hash, "name": name,
+              "session": session}
+    if pacing is not None:
+        fields["pacing"] = pacing
+    return fields
+
+
+MAX_SESSION = 2**63 - 1  # nonces are 63 random bits
 
 
 def session_of(fields: dict) -> int | None:
-    """The HELLO's session nonce, or None if it has none of the right type."""
+    """The HELLO's session nonce, or None if it has none: an int in 0..MAX_SESSION."""
     s = fields.get("session")
-    return s if isinstance(s, int) and not isinstance(s, bool) else None
+    return s if type(s) is int and 0 <= s <= MAX_SESSION else None
 
 
-def check(fields: dict, expected_role: str, config_hash: str) -> None:
-    """Validate a peer's HELLO/HELLO_ACK fields."""
+def check(fields: dict, expected_role: str, config_hash: str, pacing: str | None = None) -> None:
+    """Validate a peer's HELLO/HELLO_ACK fields (the pacing where both ends have one)."""
     version = fields.get("protocol")
     if version != wire.VERSION:
         raise HandshakeError(f"peer speaks protocol version {version!r}, this end {wire.VERSION}")
@@ -44,3 +52,7 @@ def check(fields: dict, expected_role: str, config_hash: str) -> None:
         raise HandshakeError(f"peer {role} runs config {theirs!r}, this end {config_hash!r}: "
                              "start every role with the same --config, --condition, --controller "
                              "and --set")
+    theirs = fields.get("pacing")
+    if pacing is not None and theirs is not None and theirs != pacing:
+        raise HandshakeError(f"peer {role} paces {theirs!r}, this end {pacing!r}: give the plant "
+                             "and the edge the same --pacing")

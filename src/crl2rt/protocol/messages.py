@@ -9,11 +9,20 @@ Hot (every step, fixed size, checked exactly):
     TRANSITIONS   <H H, rows        count, state_dim, then ``count`` rows of
                   <Q I B B f, (state_dim + 4)f   step, version, source, damage, cost,
                                     state s_k, action a_k (float32)              18 + 4(D+4) B
+    BATCH_ACK     <Q I              the last step of a TRANSITIONS batch, answered once  12 B
+                                    the updates owed for it are done; the newest weight
+                                    version published (its chunks were sent before it)
     WEIGHTS_CHUNK <I H H I 32s, data  version, index, count, blob length, SHA-256 of the blob
 
 Cold (msgpack maps, at most ``MAX_COLD`` bytes): HELLO / HELLO_ACK {protocol, role, config_hash,
 name}, HEARTBEAT {}, STATS {...counters}, BYE {reason}. Every decoder checks the exact length
 (or the msgpack shape) first and raises ``ProtocolError("decode", ...)``.
+
+Every number a peer sends is range-checked here, where it is decoded, so that no value can
+crash a role downstream (the caller counts the rejection): weight versions 1..``MAX_VERSION``
+(0 = none, where a message may say so; int32 logs hold them), steps 0..``MAX_STEP`` (exact in
+the float64 transition row), life times finite in [0, ``MAX_LIFE_TIME_S``], transition costs
+finite and >= 0, chunk fields consistent with one datagram's room (``MAX_CHUNK_DATA``).
 """
 
 from __future__ import annotations
@@ -25,13 +34,19 @@ import numpy as np
 
 from crl2rt.errors import ProtocolError
 from crl2rt.protocol import rows as tr
+from crl2rt.protocol.wire import HEADER_SIZE, MAX_DATAGRAM
 
 SENSOR = struct.Struct("<Qd4d4d")
 ACTION = struct.Struct("<QIBBH4d")
 ACTION_RESET = 1  # ACTION flags bit 0: the edge saw damage, restart the plant from rest
 BATCH = struct.Struct("<HH")
 CHUNK = struct.Struct("<IHHI32s")
+ACK = struct.Struct("<QI")
 MAX_COLD = 1024
+MAX_VERSION = 2**31 - 1  # weight versions 1..this (0 = none): an int32 holds every one
+MAX_STEP = 2**53 - 1  # steps 0..this: exact in the float64 row and in int64 arithmetic
+MAX_LIFE_TIME_S = 1e9  # 31 years; life / dt stays exact in float64 for any dt >= 1e-5 s
+MAX_CHUNK_DATA = MAX_DATAGRAM - HEADER_SIZE - CHUNK.size  # blob bytes one chunk can carry
 MODES = ("classical-only", "waiting", "interleaved")
 MODE_CODES = {name: i for i, name in enumerate(MODES)}
 
@@ -59,9 +74,25 @@ def encode_sensor(step: int, life_time: float, phi, applied=NO_ACTION) -> bytes:
                        applied[0], applied[1], applied[2], applied[3])
 
 
+def _check_step(step: int, what: str) -> None:
+    if step > MAX_STEP:
+        raise ProtocolError("decode", f"{what} step {step} > {MAX_STEP}")
+
+
+def _check_version(version: int, what: str, lo: int = 0) -> None:
+    if not lo <= version <= MAX_VERSION:
+        raise ProtocolError("decode", f"{what} version {version} outside {lo}..{MAX_VERSION}")
+
+
 def decode_sensor(payload) -> tuple[int, float, Quad, Quad]:
+    """(step, life time, flap angles, applied action). Step and life time range-checked; the
+    angles and the applied action go to the node as they are (it holds the last good reading
+    and ignores an applied action outside [-1, 1], each counted)."""
     _exact(payload, SENSOR.size, "SENSOR")
     step, t, p0, p1, p2, p3, a0, a1, a2, a3 = SENSOR.unpack_from(payload)
+    _check_step(step, "SENSOR")
+    if not 0.0 <= t <= MAX_LIFE_TIME_S:  # also refuses NaN
+        raise ProtocolError("decode", f"SENSOR life time {t} s outside [0, {MAX_LIFE_TIME_S:g}]")
     return step, t, (p0, p1, p2, p3), (a0, a1, a2, a3)
 
 
@@ -79,6 +110,8 @@ def decode_action(payload) -> tuple[int, int, int, int, int, tuple[float, float,
     """(step, weight version, mode, source, flags, actions); actions finite and in [-1, 1]."""
     _exact(payload, ACTION.size, "ACTION")
     step, version, mode, source, flags, a0, a1, a2, a3 = ACTION.unpack_from(payload)
+    _check_step(step, "ACTION")
+    _check_version(version, "ACTION")
     if mode >= len(MODES) or source > 2 or flags & ~ACTION_RESET:
         raise ProtocolError("decode", f"ACTION mode {mode} / source {source} / flags {flags}")
     for a in (a0, a1, a2, a3):
@@ -112,6 +145,11 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
         raise ProtocolError("decode", "TRANSITIONS carry non-finite values")
     if (rows["source"] > 2).any() or (rows["damage"] > 1).any():
         raise ProtocolError("decode", "TRANSITIONS source/damage out of range")
+    if count:
+        _check_step(int(rows["step"].max()), "TRANSITIONS")
+        _check_version(int(rows["version"].max()), "TRANSITIONS")
+        if rows["cost"].min() < 0.0:
+            raise ProtocolError("decode", f"TRANSITIONS cost {rows['cost'].min()}: valid >= 0")
     return rows
 
 
@@ -139,6 +177,19 @@ def unpack_rows(rows: np.ndarray, layout: tr.TransitionLayout) -> np.ndarray:
     return flat
 
 
+def encode_batch_ack(step: int, version: int) -> bytes:
+    return ACK.pack(step, version)
+
+
+def decode_batch_ack(payload) -> tuple[int, int]:
+    """(last step of the batch answered, newest version published); the version in range."""
+    _exact(payload, ACK.size, "BATCH_ACK")
+    step, version = ACK.unpack_from(payload)
+    _check_step(step, "BATCH_ACK")
+    _check_version(version, "BATCH_ACK")
+    return step, version
+
+
 def encode_chunk(version: int, index: int, count: int, blob_len: int, digest: bytes, data: bytes) -> bytes:
     return CHUNK.pack(version, index, count, blob_len, digest) + data
 
@@ -147,8 +198,14 @@ def decode_chunk(payload) -> tuple[int, int, int, int, bytes, bytes]:
     if len(payload) <= CHUNK.size:
         raise ProtocolError("decode", "WEIGHTS_CHUNK payload without data")
     version, index, count, blob_len, digest = CHUNK.unpack_from(payload)
-    if count == 0 or index >= count or version == 0:
-        raise ProtocolError("decode", f"WEIGHTS_CHUNK index {index} of {count}, version {version}")
+    _check_version(version, "WEIGHTS_CHUNK", lo=1)
+    n = len(payload) - CHUNK.size
+    if count == 0 or index >= count:
+        raise ProtocolError("decode", f"WEIGHTS_CHUNK index {index} of {count}: valid 0..count-1")
+    # every chunk carries 1..MAX_CHUNK_DATA bytes of the blob
+    if not (n <= blob_len and count <= blob_len <= count * MAX_CHUNK_DATA):
+        raise ProtocolError("decode", f"WEIGHTS_CHUNK of {n} bytes, blob of {blob_len} in {count} "
+                            f"chunks: valid {count}..{count * MAX_CHUNK_DATA} bytes")
     return version, index, count, blob_len, digest, bytes(payload[CHUNK.size :])
 
 
@@ -170,3 +227,19 @@ def decode_cold(payload) -> dict:
     if not isinstance(value, dict):
         raise ProtocolError("decode", "cold message is not a map")
     return value
+
+
+def heartbeat_version(fields: dict) -> int:
+    """The weight version an edge's HEARTBEAT reports installed: 0..MAX_VERSION (0 if absent)."""
+    version = fields.get("weights_version", 0)
+    if type(version) is not int or not 0 <= version <= MAX_VERSION:
+        raise ProtocolError("decode", f"HEARTBEAT weights_version {version!r}: valid 0..{MAX_VERSION}")
+    return version
+
+
+def bye_reason(fields: dict) -> str:
+    """A BYE's reason, a string."""
+    reason = fields.get("reason")
+    if not isinstance(reason, str):
+        raise ProtocolError("decode", f"BYE reason {reason!r} is not a string")
+    return reason

@@ -13,8 +13,10 @@
     32+n   16         HMAC-SHA256(key, header + payload) truncated to 16 bytes, if flagged
 
 Little-endian throughout. A receiver checks, in order: size, magic, version, declared length
-against the datagram's size, CRC, tag; each failure is a ``ProtocolError`` with the reason it
-is counted under. Decoding never reads past a length it has not checked.
+against the datagram's size, CRC, tag, then the header's numbers (``decode``: flags other than
+bit 0, a sequence number outside 1..``MAX_SEQ``, a send time that is not finite); each failure
+is a ``ProtocolError`` with the reason it is counted under. Decoding never reads past a length
+it has not checked.
 """
 
 from __future__ import annotations
@@ -22,19 +24,22 @@ from __future__ import annotations
 import enum
 import hashlib
 import hmac
+import math
 import struct
 import zlib
 
 from crl2rt.errors import ProtocolError
 
 MAGIC = b"CRL2"
-VERSION = 3  # 3: SENSOR carries the action applied over the step before it
+VERSION = 4  # 4: BATCH_ACK (sync pacing), the HELLO carries the pacing
+# 3: SENSOR carries the action applied over the step before it
 # 2: SENSOR carries the time since the life began (1: since the run began)
 HEADER = struct.Struct("<4sBBHQdII")
 HEADER_SIZE = HEADER.size  # 32
 TAG_SIZE = 16
 FLAG_AUTH = 1
 MAX_DATAGRAM = 1472  # UDP payload in one 1500-byte Ethernet frame (IPv4, no options)
+MAX_SEQ = 2**63 - 1  # sequence numbers 1..this: int64 arithmetic on them cannot overflow
 _CRC_OFFSET = 28
 
 
@@ -45,6 +50,7 @@ class MsgType(enum.IntEnum):
     SENSOR = 10
     ACTION = 11
     TRANSITIONS = 20
+    BATCH_ACK = 21
     WEIGHTS_CHUNK = 30
     STATS = 40
     BYE = 50
@@ -107,4 +113,10 @@ def decode(data: bytes | bytearray | memoryview, key: bytes | None = None) -> tu
             raise ProtocolError("auth", "HMAC tag mismatch")
     elif tagged:
         raise ProtocolError("auth", "a tagged datagram on a link without a key")
+    if flags & ~FLAG_AUTH:
+        raise ProtocolError("decode", f"header flags {flags:#06x}: only bit 0 is defined")
+    if not 1 <= seq <= MAX_SEQ:
+        raise ProtocolError("decode", f"sequence number {seq} outside 1..{MAX_SEQ}")
+    if not math.isfinite(send_time):
+        raise ProtocolError("decode", f"send time {send_time} is not finite")
     return Header(msg_type, flags, seq, send_time, length), view[HEADER_SIZE:end]

@@ -8,8 +8,11 @@ from crl2rt.control.controllers.base import Controller
 from crl2rt.control.controllers.mrac import MRAC
 from crl2rt.control.controllers.pid import PID
 from crl2rt.errors import ConfigError
+from crl2rt.paper import CONTROLLERS as NAMES
 
-CONTROLLERS: dict[str, type[Controller]] = {"pid": PID, "apid": AdaptivePID, "mrac": MRAC}
+# keyed by paper.CONTROLLERS (the one list of names, in its order), each class by its ``name``
+_CLASSES = {cls.name: cls for cls in (PID, AdaptivePID, MRAC)}
+CONTROLLERS: dict[str, type[Controller]] = {name: _CLASSES[name] for name in NAMES}
 
 
 def make_controller(name: str, cfg: ControllersConfig) -> Controller:

@@ -1,0 +1,7 @@
+"""``python -m crl2rt``: the ``crl2rt`` command."""
+
+import sys
+
+from crl2rt.cli.main import main
+
+sys.exit(main())

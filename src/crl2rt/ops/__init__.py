@@ -1,0 +1,1 @@
+"""What an operator runs around the roles: the loopback demo, soak, fuzz, network namespaces, scheduling."""

@@ -1,1 +1,0 @@
-"""Closed-loop runners that wire plant and controllers in one process."""

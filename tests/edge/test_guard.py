@@ -1,0 +1,190 @@
+"""The performance guard: trips on weights clearly worse than the classical controller, holds
+the actor off until a newer version, and leaves the classical controller's own behaviour and
+a zero-correction actor alone. Unit tests on synthetic costs, then a real plant and EdgeNode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crl2rt.control.actor import encode_blob
+from crl2rt.edge.guard import MAX_BACKOFF, MAX_RECORDS, NONE, PROBE, RELEASE, TRIP, Guard
+from crl2rt.edge.node import EdgeNode
+from crl2rt.plant.simulator import Plant
+from crl2rt.protocol import rows as tr
+
+W, SETTLE, HOLD = 20, 5, 50
+
+
+def _guard() -> Guard:
+    return Guard(W, SETTLE, margin=0.25, margin_abs=0.02, hold=HOLD)
+
+
+def _feed(g: Guard, n: int, ratio: float, in_force: bool, version: int = 1, start: int = 0) -> list[int]:
+    return [g.observe(ratio, 1.0, in_force, version, start + k) for k in range(n)]
+
+
+def test_a_window_clearly_worse_than_classical_trips_after_settle_plus_window():
+    g = _guard()
+    _feed(g, 100, 0.36, in_force=False)
+    events = _feed(g, 100, 0.60, in_force=True, version=3, start=100)
+    assert events.index(TRIP) == SETTLE + W - 1 and events.count(TRIP) == 1
+    assert g.holding and g.condemned == 3
+    (record,) = g.report()["trips"]
+    assert record["version"] == 3 and record["step"] == 100 + SETTLE + W - 1
+    assert record["ratio"] == pytest.approx(0.60) and record["baseline"] == pytest.approx(0.36)
+    assert record["threshold"] == pytest.approx(0.36 * 1.25 + 0.02)
+
+
+def test_a_window_within_the_margins_never_trips():
+    g = _guard()
+    _feed(g, 100, 0.36, in_force=False)
+    assert TRIP not in _feed(g, 5000, 0.36 * 1.25 + 0.019, in_force=True, start=100)
+    assert g.trips == 0 and not g.holding
+
+
+def test_the_hold_lasts_its_steps_and_ends_only_with_a_newer_version():
+    g = _guard()
+    _feed(g, 100, 0.36, in_force=False)
+    _feed(g, SETTLE + W, 0.9, in_force=True, version=4)
+    assert g.holding
+    assert RELEASE not in _feed(g, 3 * HOLD, 0.36, in_force=True, version=4)  # no newer version
+    events = _feed(g, HOLD, 0.36, in_force=True, version=5)
+    assert events == [RELEASE] + [NONE] * (HOLD - 1) and not g.holding
+
+
+def test_trips_in_a_row_double_the_hold_up_to_a_bound():
+    g = _guard()
+    _feed(g, 100, 0.36, in_force=False)
+    holds, version = [], 1
+    for _ in range(9):
+        _feed(g, SETTLE + W, 0.9, in_force=True, version=version)
+        version += 1
+        held = 1
+        while g.observe(0.36, 1.0, True, version, 0) != RELEASE:  # a newer version at once
+            held += 1
+        holds.append(held)
+    assert holds[:3] == [HOLD, 2 * HOLD, 4 * HOLD]
+    assert holds[-2:] == [MAX_BACKOFF * HOLD] * 2 and g.trips == 9
+    _feed(g, SETTLE + HOLD, 0.36, in_force=True, version=version)  # a clean run resets the streak
+    assert g.streak == 0
+
+
+def test_weights_before_any_baseline_are_probed_then_judged():
+    g = _guard()
+    events = _feed(g, SETTLE + W, 0.36, in_force=True)  # weights from the first step
+    assert events[-1] == PROBE and g.holding and g.probes == 1
+    events = _feed(g, SETTLE + W, 0.36, in_force=True)  # the classical controller measured
+    assert events[-1] == RELEASE and not g.holding and g.trips == 0
+    bad = _guard()
+    _feed(bad, SETTLE + W, 0.9, in_force=True)
+    assert _feed(bad, SETTLE + W, 0.36, in_force=True)[-1] == TRIP and bad.condemned == 1
+
+
+def test_window_zero_turns_the_guard_off():
+    g = Guard(0, SETTLE, 0.25, 0.02, HOLD)
+    assert not g.enabled and set(_feed(g, 500, 9.0, in_force=True)) == {NONE}
+
+
+def test_the_first_trips_are_recorded_and_all_are_counted():
+    g = Guard(W, 0, 0.25, 0.02, hold=1)
+    _feed(g, W, 0.36, in_force=False)
+    for version in range(1, MAX_RECORDS + 10):
+        _feed(g, 2, 0.36, in_force=True, version=version)  # the hold ends: a newer version
+        _feed(g, W, 0.9, in_force=True, version=version)
+    assert g.trips == MAX_RECORDS + 9 and len(g.report()["trips"]) == MAX_RECORDS
+    assert [r["version"] for r in g.report()["trips"]][:3] == [1, 2, 3]
+
+
+# -- a real plant and a real EdgeNode -----------------------------------------------------------
+def _blob(shape, kind) -> bytes:
+    """Every weight and bias +5, -5, ±9 alternating, or 0 (a zero residual)."""
+    ws, bs = [], []
+    for d_in, d_out, _ in shape:
+        w, b = np.empty((d_out, d_in), np.float32), np.empty(d_out, np.float32)
+        for a in (w, b):
+            a.flat[:] = 9.0 * (1 - 2 * (np.arange(a.size) % 2)) if kind == "alt" else kind
+        ws.append(w)
+        bs.append(b)
+    return encode_blob(ws, bs, [a for *_, a in shape])
+
+
+def _loop(node: EdgeNode, plant: Plant, start: int, n: int, phi: np.ndarray) -> np.ndarray:
+    """``n`` closed-loop steps; a damage event starts a new life, as the runners do."""
+    for k in range(start, start + n):
+        action = node.step(k, phi, k * node.dt)
+        if node.transition[tr.DAMAGE]:
+            phi = plant.reset()
+            node.reset(phi, k + 1)
+        else:
+            phi = plant.step(action)
+    return phi
+
+
+def _node_and_plant(cfg, seed=0):
+    cfg = cfg.replace(seed=seed)
+    node, plant = EdgeNode(cfg), Plant(cfg)
+    phi = plant.reset()
+    node.reset(phi)
+    return node, plant, phi
+
+
+@pytest.mark.parametrize("kind", [5.0, -5.0, "alt"])
+def test_saturating_weights_go_classical_within_500_steps(cfg, kind):
+    node, plant, phi = _node_and_plant(cfg)
+    phi = _loop(node, plant, 0, 600, phi)  # the classical controller measured
+    node.offer_weights(_blob(node.shape, kind), 1)
+    for k in range(600, 1100):
+        phi = _loop(node, plant, k, 1, phi)
+        if node.counters.guard_trips:
+            break
+    assert node.counters.guard_trips == 1 and k - 600 < 500
+    assert node.mode == "classical-only" and node.guard.condemned == 1
+    (trip,) = node.report()["guard"]["trips"]
+    assert trip["version"] == 1 and trip["ratio"] > trip["threshold"]
+    acted = node.counters.actor
+    _loop(node, plant, k + 1, 200, phi)
+    assert node.counters.actor == acted and node.transition[tr.SOURCE] == tr.SOURCE_CLASSICAL
+
+
+def test_each_saturating_version_trips_and_a_zero_correction_one_brings_the_actor_back(cfg):
+    node, plant, phi = _node_and_plant(cfg.replace(**{"edge.guard_hold_steps": 200}), seed=1)
+    k = 600
+    phi = _loop(node, plant, 0, k, phi)
+    for version, kind in enumerate([5.0, -5.0, "alt", 0.0], 1):
+        node.offer_weights(_blob(node.shape, kind), version)
+        while node.mode != "interleaved":  # held off until the hold ends
+            phi = _loop(node, plant, k, 1, phi)
+            k += 1
+        acted_at, trips = k, node.counters.guard_trips
+        while node.counters.guard_trips == trips and k - acted_at < 1500:
+            phi = _loop(node, plant, k, 1, phi)
+            k += 1
+        if kind != 0.0:
+            assert node.counters.guard_trips == version and k - acted_at <= 500, kind
+    assert node.counters.guard_trips == 3 and node.mode == "interleaved" and node.version == 4
+    assert [t["version"] for t in node.report()["guard"]["trips"]] == [1, 2, 3]
+
+
+def test_a_zero_correction_actor_never_trips(cfg):
+    node, plant, phi = _node_and_plant(cfg, seed=2)
+    node.offer_weights(_blob(node.shape, 0.0), 1)  # from the first step: probed first
+    _loop(node, plant, 0, 4000, phi)
+    assert node.counters.guard_trips == 0 and node.counters.guard_probes == 1
+    assert node.mode == "interleaved" and node.counters.actor > 1700
+
+
+def test_the_classical_controllers_own_costs_never_trip(cfg):
+    """PID's own 5000 steps (2.5 s, five amplitude draws) judged as if an actor had run them."""
+    node, plant, phi = _node_and_plant(cfg.replace(**{"edge.actor_steps": 0}), seed=3)
+    costs, levels = np.empty(5000), np.empty(5000)
+    for k in range(5000):
+        levels[k] = cfg.task.cost_scale * np.abs(node.cpg.current).sum()
+        phi = _loop(node, plant, k, 1, phi)
+        costs[k] = node.transition[tr.COST]
+    e = cfg.edge
+    g = Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin, e.guard_margin_abs,
+              e.guard_hold_steps)
+    events = [g.observe(c, lv, k >= 300, 1, k) for k, (c, lv) in
+              enumerate(zip(costs, levels, strict=True))]
+    assert g.armed and TRIP not in events and PROBE not in events
