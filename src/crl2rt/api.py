@@ -47,7 +47,7 @@ def run(*, condition: str = "load1-60hz", controller: str = "pid", steps: int = 
                          device=device, faults=spec, fault_seed=fault_seed)
 
 
-def demo(*, steps: int = 20_000, out: str | Path = "runs/demo", condition: str = "load1-60hz",
+def demo(*, steps: int = 16_000, out: str | Path = "runs/demo", condition: str = "load1-60hz",
          controller: str = "pid", pacing: str = "sync", sets: Sequence[str] = (),
          faults: str | None = None) -> dict[str, Any]:
     """``crl2rt demo``: the three role processes on 127.0.0.1; the joined report."""

@@ -298,3 +298,25 @@ def test_a_realtime_edge_waits_for_a_silent_plant():
     b.sensor(0)
     b.advance(5.0)
     assert not b.edge.finished and b.edge.failure is None
+
+
+def test_a_restarted_plant_starts_a_new_run_at_the_edge():
+    """A plant that dies mid-run and is started anew (a new session on its link, steps from 0
+    again) is answered from its first reading: a new life, not stale readings of the old run."""
+    from crl2rt.config import load_config
+    from crl2rt.drivers.inprocess import ADDRESS, PLANT, Stack
+    from crl2rt.roles.links import Links
+    from crl2rt.roles.plant import PlantCore
+
+    cfg = load_config(condition="load1-60hz")
+    stack = Stack(cfg, 400, pacing="lockstep", classical_only=True)
+    stack.run_until(lambda: stack.plant.k >= 200)  # then it dies: no BYE
+    stack.net.queue.clear()
+    fresh = PlantCore(cfg, Links("plant", cfg.hash(), {"edge": ADDRESS["edge"]}, pacing="lockstep"),
+                      "lockstep", 300)
+    stack.net.cores[PLANT] = stack.plant = fresh
+    stack.run_until(lambda: fresh.finished)
+    edge = stack.edge
+    assert fresh.k == 300 and fresh.failure is None
+    assert edge.plant_restarts == 1 and edge.node.counters.steps == 200 + 300
+    assert edge.node.counters.stale_steps == 0

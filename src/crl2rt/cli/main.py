@@ -227,8 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_parser(sub)
     demo = sub.add_parser("demo", help="loopback demo: plant, edge and cloud as processes on 127.0.0.1",
                           description="Start the three roles on this machine, run, report, stop.")
-    demo.add_argument("--steps", type=positive(int), default=20_000,
-                      help="plant steps (default 20000 = 10 s of plant time)")
+    demo.add_argument("--steps", type=positive(int), default=16_000,
+                      help="plant steps (default 16000 = 8 s of plant time: in sync, about 2.5 min "
+                      "on 2 cores)")
     demo.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
                       help="operating condition (default load1-60hz)")
     demo.add_argument("--controller", choices=CONTROLLERS, default="pid",
