@@ -207,12 +207,12 @@ def plant_main(argv: list[str] | None = None) -> int:
                    help="realtime: busy-wait this many µs before each tick instead of sleeping")
     args = p.parse_args(argv)
     scheduling.fine_timers()
-    resend_ms = args.resend_ms or (50.0 if args.pacing == "sync" else 2.0)
 
     def make(cfg, links):
         from crl2rt.roles.plant import PlantCore
 
-        return PlantCore(cfg, links, args.pacing, args.steps, resend_s=resend_ms * 1e-3,
+        resend_s = args.resend_ms * 1e-3 if args.resend_ms else None
+        return PlantCore(cfg, links, args.pacing, args.steps, resend_s=resend_s,
                          peer_timeout_s=args.peer_timeout_s)
     return _run("plant", args, make)
 

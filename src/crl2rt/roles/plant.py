@@ -60,7 +60,7 @@ class PlantCore(RoleCore):
     """The plant behind ``links`` (one peer, "edge"), for ``steps`` steps (None: until stopped)."""
 
     def __init__(self, cfg: Config, links: Links, pacing: str = "lockstep", steps: int | None = None,
-                 resend_s: float = 0.002, watchdog_s: float = 0.25, peer_timeout_s: float = 10.0,
+                 resend_s: float | None = None, watchdog_s: float = 0.25, peer_timeout_s: float = 10.0,
                  integrator: str | None = None) -> None:
         self.cfg, self.links, self.pacing = cfg, links, check_pacing(pacing)
         self.max_steps = steps
@@ -68,6 +68,8 @@ class PlantCore(RoleCore):
         self.plant.step(np.zeros(4))  # compile the integrator now, not on the first tick
         self.plant.reset()
         self.period = cfg.sim.dt
+        if resend_s is None:  # in sync the edge may wait for the cloud: no hurry to re-send
+            resend_s = 0.05 if pacing == "sync" else 0.002
         self.resend_s, self.watchdog_s, self.peer_timeout_s = resend_s, watchdog_s, peer_timeout_s
         self.counters = PlantCounters()
         self._miss_run, self._miss_start = 0, 0  # consecutive missed deadlines, the first's step
