@@ -19,7 +19,7 @@ import argparse
 import numpy as np
 
 from crl2rt.config import load_config
-from crl2rt.control.actor import encode_blob
+from crl2rt.control.actor import constant_blob
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
 from crl2rt.protocol import rows as tr
@@ -28,14 +28,7 @@ KINDS = (5.0, -5.0, "alt", 0.0)
 
 
 def blob(shape, kind) -> bytes:
-    ws, bs = [], []
-    for d_in, d_out, _ in shape:
-        w, b = np.empty((d_out, d_in), np.float32), np.empty(d_out, np.float32)
-        for a in (w, b):
-            a.flat[:] = 9.0 * (1 - 2 * (np.arange(a.size) % 2)) if kind == "alt" else kind
-        ws.append(w)
-        bs.append(b)
-    return encode_blob(ws, bs, [a for *_, a in shape])
+    return constant_blob(shape, kind)
 
 
 class Loop:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crl2rt.control.actor import encode_blob
+from crl2rt.control.actor import constant_blob
 from crl2rt.edge.guard import MAX_BACKOFF, MAX_RECORDS, NONE, PROBE, RELEASE, TRIP, Guard
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
@@ -99,14 +99,7 @@ def test_the_first_trips_are_recorded_and_all_are_counted():
 # -- a real plant and a real EdgeNode -----------------------------------------------------------
 def _blob(shape, kind) -> bytes:
     """Every weight and bias +5, -5, ±9 alternating, or 0 (a zero residual)."""
-    ws, bs = [], []
-    for d_in, d_out, _ in shape:
-        w, b = np.empty((d_out, d_in), np.float32), np.empty(d_out, np.float32)
-        for a in (w, b):
-            a.flat[:] = 9.0 * (1 - 2 * (np.arange(a.size) % 2)) if kind == "alt" else kind
-        ws.append(w)
-        bs.append(b)
-    return encode_blob(ws, bs, [a for *_, a in shape])
+    return constant_blob(shape, kind)
 
 
 def _loop(node: EdgeNode, plant: Plant, start: int, n: int, phi: np.ndarray) -> np.ndarray:

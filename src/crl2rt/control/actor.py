@@ -108,6 +108,19 @@ def decode_blob(blob: bytes | bytearray | memoryview,
     return ActorWeights(tuple(weights), tuple(biases), tuple(a for _, _, a in layers))
 
 
+def constant_blob(shape, kind: float | str) -> bytes:
+    """A well-formed blob for ``shape`` whose every weight and bias is ``kind``, or ±9
+    alternating for ``kind="alt"``: the saturating actors the edge's guard is tested on."""
+    ws, bs = [], []
+    for d_in, d_out, _ in shape:
+        w, b = np.empty((d_out, d_in), np.float32), np.empty(d_out, np.float32)
+        for a in (w, b):
+            a.flat[:] = 9.0 * (1 - 2 * (np.arange(a.size) % 2)) if kind == "alt" else kind
+        ws.append(w)
+        bs.append(b)
+    return encode_blob(ws, bs, [a for *_, a in shape])
+
+
 def xavier_weights(shape: tuple[tuple[int, int, str], ...], seed: int = 0,
                    gain: float = 1.0) -> tuple[list[np.ndarray], list[np.ndarray], list[str]]:
     """Xavier-uniform W (bound gain * sqrt(6 / (in + out))) and zero b per layer, float32.
