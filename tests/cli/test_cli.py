@@ -50,9 +50,11 @@ def test_bench_edge_json_has_the_issue_keys(capsys):
     assert main(["bench", "edge", "--steps", "2000", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     for key in ("total_median_us", "total_p999_us", "slowest_control_hz", "numpy_infer_us",
-                "torch_infer_us", "numpy_vs_torch"):
+                "torch_infer_us", "numpy_vs_torch", "path_vs_actor", "path_p999_vs_median"):
         assert key in report
     assert report["slowest_control_hz"] == pytest.approx(1e6 / report["total_p999_us"])
+    assert report["path_vs_actor"] == pytest.approx(report["total_median_us"]
+                                                    / report["numpy_infer_us"])
 
 
 def test_run_classical_only_json(capsys):

@@ -21,7 +21,7 @@ def _row(step: int) -> np.ndarray:
 
 def test_rows_go_out_in_batches_that_fit_one_datagram():
     batch = RowBatch(LAYOUT)
-    assert len(batch.rows) == 4  # the default state: four rows a datagram (docs/protocol.md)
+    assert batch.capacity == 4  # the default state: four rows a datagram (docs/protocol.md)
     sent = []
     for k in range(10):
         if batch.full:
@@ -39,9 +39,9 @@ def test_only_the_newest_row_of_its_step_is_amended_or_dropped():
         batch.add(_row(k))
     batch.amend_last(1, AMENDED, np.full(4, -0.5))  # not the newest: left alone
     batch.amend_last(2, AS_CHOSEN, np.full(4, -0.5))
-    assert batch.amended == 0 and np.allclose(batch.rows["action"][2], 0.1)
+    assert batch.amended == 0 and np.allclose(batch.wire()["action"][2], 0.1)
     batch.amend_last(2, AMENDED, np.full(4, -0.5))
-    assert batch.amended == 1 and np.allclose(batch.rows["action"][2], -0.5)
+    assert batch.amended == 1 and np.allclose(batch.wire()["action"][2], -0.5)
     batch.amend_last(2, UNWRITABLE, np.zeros(4))
     assert batch.dropped == 1 and batch.count == 2
     batch.amend_last(5, UNWRITABLE, np.zeros(4))  # the row is not held (a gap): nothing to do

@@ -12,7 +12,7 @@ import pytest
 
 from crl2rt.config import load_config
 from crl2rt.control.actor import encode_blob, xavier_weights
-from crl2rt.protocol import chunks, messages
+from crl2rt.protocol import chunks, messages, wire
 from crl2rt.protocol import rows as tr
 from crl2rt.protocol.wire import MsgType
 from crl2rt.roles.cloud import CloudCore
@@ -89,8 +89,13 @@ class Bench:
         return self.got[before:]
 
     def train(self, n: int = 1 << 30) -> list[tuple[int, bytes]]:
-        self.cloud.train(n, self.now)
-        return self.collect()
+        """Up to ``n`` updates, and the publish and answer after them, as a driver runs them."""
+        before = len(self.got)
+        while self.cloud.training_due and n > 0:
+            ran = self.cloud.train(n, self.now)
+            n -= ran
+            self.collect()
+        return self.got[before:]
 
     def advance(self, t: float) -> list[tuple[int, bytes]]:
         before = len(self.got)
@@ -142,6 +147,30 @@ def test_the_answer_comes_after_the_weight_chunks_it_publishes():
     assert done[-1] == (1, encode_blob(*xavier_weights(SHAPE, 1)))
 
 
+def test_a_version_due_far_behind_goes_out_at_once_not_after_the_backlog():
+    b = Bench(utd=1.0, publish_every=2)
+    for first in (0, 4, 8):  # 12 updates owed before any is run
+        b.batch(list(range(first, first + 4)))
+    while not any(t == MsgType.WEIGHTS_CHUNK for t, _p in b.got):
+        b.cloud.train(1, b.now)
+        b.collect()
+    # version 1 went out at the start of the call after update 2, not after the backlog
+    assert b.learner.counters.updates == 3 and b.cloud.due == 9
+    assert _acks(b.train()) == [(11, 1)] and b.learner.counters.updates == 12
+
+
+def test_the_publish_and_answer_go_out_at_the_time_of_a_call_after_the_last_update():
+    b = Bench(utd=0.5, publish_every=2)
+    b.batch([0, 1, 2, 3])  # two updates owed
+    assert b.cloud.train(1, 0.1) == 1 and b.cloud.train(1, 0.2) == 1
+    assert b.cloud.links.outbox == [] and b.cloud.training_due  # the update's start time is stale
+    assert b.cloud.train(1, 0.3) == 0 and not b.cloud.training_due
+    frames = [wire.decode(data)[0] for data, _to in b.cloud.links.outbox]
+    assert [h.msg_type for h in frames][-1] == MsgType.BATCH_ACK
+    assert MsgType.WEIGHTS_CHUNK in [h.msg_type for h in frames]
+    assert {h.send_time for h in frames} == {0.3}
+
+
 def test_a_new_version_waits_until_the_edge_runs_the_last_one():
     b = Bench(utd=1.0, publish_every=2)
     b.batch([0, 1, 2, 3])
@@ -157,7 +186,7 @@ def test_a_new_version_waits_until_the_edge_runs_the_last_one():
 def test_a_version_the_edge_never_confirms_is_superseded_after_max_version_age_rows():
     b = Bench(utd=1.0, publish_every=2, max_version_age_rows=8)
     b.batch([0, 1, 2, 3])
-    b.train()  # version 1 at row 4 (well, at update 2: rows_in was 4)
+    b.train()  # version 1 once the batch's updates are done: at row 4
     for first in (4, 8):  # rows 5-12: the edge never says it runs version 1
         b.batch(list(range(first, first + 4)))
         b.train()

@@ -113,21 +113,21 @@ def test_a_repeated_reading_of_the_last_step_gets_the_same_action_and_no_row():
     assert b.sensor(1) == []  # a late copy of an older reading: nothing
     assert b.sensor(3)[0][0] == 3
     assert b.edge.rows["made"] == 4 and b.edge.batch.count == 4
-    assert list(b.edge.batch.rows["step"][:4]) == [0, 1, 2, 3]
+    assert list(b.edge.batch.wire()["step"]) == [0, 1, 2, 3]
 
 
 def test_a_held_action_reported_by_the_plant_amends_the_row_and_the_state():
     b = Bench(cloud=False)
     [a0] = b.sensor(0)
     b.sensor(1, applied=a0[5])
-    chosen = b.edge.batch.rows["action"][1].copy()  # step 1's row: in the residual's terms
+    chosen = b.edge.batch.wire()["action"][1].copy()  # step 1's row: in the residual's terms
     a1 = b.actions[1]
     # ACTION 1 missed its deadline: over step 1 the plant held ACTION 0's action
     b.sensor(2, applied=a0[5])
     assert a1[5] != a0[5]
     edge = b.edge
     assert edge.batch.amended == 1 and edge.node.counters.unapplied == 1
-    amended = edge.batch.rows["action"][1]
+    amended = edge.batch.wire()["action"][1]
     assert not np.allclose(amended, chosen)
     np.testing.assert_allclose(amended, edge.node.amended_action, atol=1e-7)
     # the residual's terms: applied - base moved by exactly what the plant's action differs by

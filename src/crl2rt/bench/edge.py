@@ -1,12 +1,16 @@
-"""``crl2rt bench edge``: the edge node's per-stage latency against the fast plant, in process.
+"""``crl2rt bench edge``: the edge's per-reading path through its role core, in process.
 
-Runs the node (paper schedule, weights installed, error shield off so that every actor slot
-runs the actor, collector frozen) for ``steps`` control
-steps on the fast plant and reports the per-stage table; the total is the node's step from
-sensor reading to action, with the plant's report of the action it applied taken first, as
-over the wire. The baseline, measured in the same run: the same actor weights
-evaluated by eager PyTorch (tensor from the NumPy state, forward under ``no_grad``, back to
-NumPy), alone and inside the full edge step. Without torch installed the baseline is skipped.
+The edge role core (roles/edge.py: paper schedule, weights installed, error shield off so
+that every actor slot runs the actor) runs against the plant role core (fast integrator,
+lockstep) and a cloud peer that only completes the handshake, over no wire: for each SENSOR
+datagram the bench times, as the UDP driver does, from the bytes in hand to the bytes the
+core queued (the ACTION, and every fourth reading the TRANSITIONS batch its row closed). That
+is the ``total`` stage; the others are the core's and the node's own stage timing, on as in
+the deployed edge. The baselines, measured in the same run: the NumPy actor's inference alone
+in a tight loop (``path_vs_actor`` = path median / inference median; the tail,
+``path_p999_vs_median``); and the same weights evaluated by eager PyTorch (tensor from the
+NumPy state, forward under ``no_grad``, back to NumPy), alone and inside the same path.
+Without torch installed the torch baseline is skipped.
 """
 
 from __future__ import annotations
@@ -18,14 +22,15 @@ import numpy as np
 
 from crl2rt.config import load_config
 from crl2rt.control.actor import ActorWeights, NumpyActor, decode_blob, encode_blob, xavier_weights
-from crl2rt.drivers.classical import advance
 from crl2rt.edge.hygiene import realtime_loop
-from crl2rt.edge.node import EdgeNode
-from crl2rt.edge.telemetry import StageTelemetry
-from crl2rt.plant.simulator import Plant
+from crl2rt.roles.core import RoleCore
+from crl2rt.roles.edge import EdgeCore
+from crl2rt.roles.links import Links
+from crl2rt.roles.plant import PlantCore
 
 PAPER_SLOWEST_US = 395.0  # the paper's slowest cycle, Table 7 (2534 Hz)
-TARGETS = {"total_median_us": 20.0, "total_p999_us": 100.0, "numpy_vs_torch": 4.0}
+TARGETS = {"path_vs_actor": 3.0, "path_p999_vs_median": 3.0, "numpy_vs_torch": 4.0}
+PLANT, EDGE, CLOUD = ("10.0.0.1", 9100), ("10.0.0.2", 9101), ("10.0.0.3", 9102)
 
 
 class TorchActor:
@@ -54,23 +59,64 @@ class TorchActor:
         return out
 
 
-def _closed_loop(node: EdgeNode, plant: Plant, steps: int, progress=None) -> StageTelemetry:
+class HandshakeOnly(RoleCore):
+    """A cloud peer that completes the handshake and takes what the edge sends, unread."""
+
+    def __init__(self, links: Links) -> None:
+        self.links = links
+        self.received = 0
+
+    def get_timer(self) -> float | None:
+        return self.links.hello_timer()
+
+    def handle_timer(self, now: float) -> None:
+        self.links.say_hello(now)
+
+    def _on_message(self, link, header, payload, now: float) -> None:
+        self.received += 1
+
+    def _after(self, now: float) -> None:
+        pass
+
+
+def _path(cfg, blob: bytes, steps: int, actor=None, progress=None) -> EdgeCore:
+    """``steps`` readings through a fresh edge core; its telemetry holds the path's stages."""
+    h = cfg.hash()
+    address = {"plant": PLANT, "edge": EDGE, "cloud": CLOUD}
+
+    def links(role: str, *peers: str, paced: bool = True) -> Links:
+        return Links(role, h, {p: address[p] for p in peers}, pacing="lockstep" if paced else None)
+
     clock = time.perf_counter_ns
-    total = node.telemetry.index["total"]
-    phi = plant.reset()
-    node.reset(phi)
-    applied = np.zeros(4)  # what the plant integrated over the last step, as a SENSOR says
-    with realtime_loop(node.cfg.edge.gc_freeze):
-        for k in range(steps):
+    plant = PlantCore(cfg, links("plant", "edge"), "lockstep", steps)
+    # the cloud's watchdogs off: this peer never sends weights or heartbeats
+    edge = EdgeCore(cfg, links("edge", "plant", "cloud"), "lockstep", cloud_timeout_s=1e12,
+                    weights_max_age_s=0.0, clock_ns=clock)
+    if actor is not None:
+        edge.node.actor = actor
+    edge.node.offer_weights(blob, 1)
+    cores = {PLANT: plant, EDGE: edge, CLOUD: HandshakeOnly(links("cloud", "edge", paced=False))}
+    queue = []
+    for address_, core in cores.items():
+        core.handle_timer(0.0)
+        queue += [(d, address_, to) for d, to in core.links.take_datagrams()]
+    shown = 0
+    with realtime_loop(cfg.edge.gc_freeze):
+        while queue and not plant.finished:
+            data, src, dst = queue.pop(0)
+            now = plant.k * cfg.sim.dt  # the plant's time, as lockstep paces it
+            core = cores[dst]
             t0 = clock()
-            node.take_applied(k, applied)
-            action = node.step(k, phi, 0.0)
-            node.telemetry.record(total, (clock() - t0) * 1e-9)
-            applied[:] = action
-            phi = advance(plant, node, action, k)  # a damage event starts a new life
-            if progress is not None and (k + 1) % 5000 == 0:
-                progress(5000)
-    return node.telemetry
+            core.receive_datagram(data, src, now)
+            t1 = clock()
+            out = core.links.take_datagrams()
+            if dst == EDGE and src == PLANT:
+                edge.record_path(t0, t1, clock())
+            queue += [(d, dst, to) for d, to in out]
+            if progress is not None and plant.k - shown >= 5000:
+                progress(plant.k - shown)
+                shown = plant.k
+    return edge
 
 
 def _infer_us(actor, weights: ActorWeights, states: np.ndarray) -> np.ndarray:
@@ -85,7 +131,7 @@ def _infer_us(actor, weights: ActorWeights, states: np.ndarray) -> np.ndarray:
     return times * 1e-3
 
 
-def _take_applied_us(node: EdgeNode, calls: int) -> float:
+def _take_applied_us(node, calls: int) -> float:
     """Median µs of ``take_applied`` on the common path (the plant applied the action chosen),
     with the applied action a tuple as ``decode_sensor`` gives it; timed in blocks of 100."""
     clock = time.perf_counter_ns
@@ -117,47 +163,43 @@ def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "p
                                                       "edge.shield_deg": 0.0,
                                                       "edge.guard_margin": 100.0})
     blob = encode_blob(*xavier_weights(cfg.network.actor_shape(cfg.task.state_dim), cfg.seed))
-
-    def make(actor=None) -> EdgeNode:
-        node = EdgeNode(cfg, timer=time.perf_counter_ns, actor=actor)
-        node.offer_weights(blob, 1)
-        return node
-
-    make()  # compile the kernels before timing
-    _closed_loop(make(), Plant(cfg), 200)
-    node = make()
-    summary = _closed_loop(node, Plant(cfg), steps, progress).summary()
-    stages = {k: v for k, v in summary.items() if v["count"] > 0}
+    _path(cfg, blob, 200)  # compile the kernels before timing
+    edge = _path(cfg, blob, steps, progress=progress)
+    node = edge.node
+    stages = {k: v for k, v in node.telemetry.summary().items() if v["count"] > 0}
     weights = decode_blob(blob, node.shape)
     states = np.random.default_rng(0).uniform(-1, 1, (infer_calls, cfg.task.state_dim))
     numpy_us = _infer_us(NumpyActor(node.shape), weights, states)
+    path = stages["total"]
+    numpy_median = float(np.median(numpy_us))
+    counters = vars(node.counters).copy()  # before take_applied is timed on the same node
     report: dict[str, Any] = {
         "condition": condition, "controller": controller, "steps": steps,
         "network": [list(layer) for layer in node.shape],
         "stages": stages,
-        "total_median_us": stages["total"]["median_us"],
-        "total_p99_us": stages["total"]["p99_us"],
-        "total_p999_us": stages["total"]["p999_us"],
-        "total_max_us": stages["total"]["max_us"],
-        "slowest_control_hz": stages["total"]["slowest_control_hz"],
-        "vs_paper_slowest": PAPER_SLOWEST_US / stages["total"]["p999_us"],
-        "numpy_infer_us": float(np.median(numpy_us)),
+        "total_median_us": path["median_us"], "total_p99_us": path["p99_us"],
+        "total_p999_us": path["p999_us"], "total_max_us": path["max_us"],
+        "slowest_control_hz": path["slowest_control_hz"],
+        "vs_paper_slowest": PAPER_SLOWEST_US / path["p999_us"],
+        "numpy_infer_us": numpy_median,
         "numpy_infer_p99_us": float(np.percentile(numpy_us, 99)),
-        "take_applied_us": _take_applied_us(make(), infer_calls),
+        "path_vs_actor": path["median_us"] / numpy_median,
+        "path_p999_vs_median": path["p999_us"] / path["median_us"],
+        "take_applied_us": _take_applied_us(node, infer_calls),
         "torch_infer_us": None, "numpy_vs_torch": None, "torch_edge_total_median_us": None,
-        "counters": vars(node.counters).copy(), "targets": TARGETS,
+        "counters": counters, "targets": TARGETS,
     }
     if _torch_available():
         torch_actor = TorchActor(weights)
         torch_us = _infer_us(torch_actor, weights, states)
-        torch_node = _closed_loop(make(torch_actor), Plant(cfg), min(steps, 10_000)).summary()
+        torch_path = _path(cfg, blob, min(steps, 10_000), torch_actor).node.telemetry.summary()
         report.update({
             "torch_infer_us": float(np.median(torch_us)),
             "torch_infer_p99_us": float(np.percentile(torch_us, 99)),
-            "numpy_vs_torch": float(np.median(torch_us) / np.median(numpy_us)),
-            "torch_edge_total_median_us": torch_node["total"]["median_us"],
-            "torch_edge_actor_median_us": torch_node["actor"]["median_us"],
+            "numpy_vs_torch": float(np.median(torch_us) / numpy_median),
+            "torch_edge_total_median_us": torch_path["total"]["median_us"],
+            "torch_edge_actor_median_us": torch_path["actor"]["median_us"],
             "numpy_edge_actor_median_us": stages["actor"]["median_us"],
-            "torch_edge_total_p999_us": torch_node["total"]["p999_us"],
+            "torch_edge_total_p999_us": torch_path["total"]["p999_us"],
         })
     return report

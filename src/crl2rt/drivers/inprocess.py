@@ -58,7 +58,7 @@ class Network:
             core.receive_datagram(data, src, self.now)
             self.collect(dst)
             for trainer in self.trainers:
-                if trainer.training_due and not trainer.finished:
+                while trainer.training_due and not trainer.finished:
                     trainer.train(1 << 30, self.now)
                     self.collect(CLOUD)
             if plant is not None and self.plant_time is not None:
@@ -157,7 +157,7 @@ def _progress(progress, edge: EdgeCore, shown: list[int], k: int) -> None:
     n = (k - shown[0]) // 1000 * 1000
     shown[0] += n
     log = edge.log
-    progress(n, {"cost": float(log.cost[max(0, log.n - 1000) : log.n].mean()) if log.n else 0.0,
+    progress(n, {"cost": log.recent_cost(1000) or 0.0,
                  "version": edge.node.version, "damage": edge.node.counters.damage})
 
 

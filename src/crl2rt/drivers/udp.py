@@ -59,7 +59,8 @@ def serve(core, endpoint, clock: Callable[[], float], stop: Callable[[], bool], 
                 end = clock() + slice_s
                 while core.training_due and clock() < end:
                     core.train(1, clock())
-                _send(core, endpoint)
+                    if core.links.outbox:  # weights or an answer: out now, not after the slice
+                        _send(core, endpoint)
             now = clock()
             if on_status is not None and now - last_status >= STATUS_EVERY_S:
                 last_status = now

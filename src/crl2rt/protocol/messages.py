@@ -153,15 +153,17 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
     return rows
 
 
-def pack_row(flat: np.ndarray, layout: tr.TransitionLayout, out: np.ndarray) -> None:
-    """The edge's float64 transition row (protocol/rows.py) into one wire row."""
-    out["step"] = int(flat[tr.STEP])
-    out["version"] = int(flat[tr.VERSION])
-    out["source"] = int(flat[tr.SOURCE])
-    out["damage"] = int(flat[tr.DAMAGE])
-    out["cost"] = flat[tr.COST]
-    out["state"] = flat[layout.state]
-    out["action"] = flat[layout.action]
+def pack_rows(flat: np.ndarray, layout: tr.TransitionLayout, out: np.ndarray) -> np.ndarray:
+    """The edge's float64 transition rows (protocol/rows.py), shape (n, width), into the n wire
+    rows ``out``; returns ``out``."""
+    out["step"] = flat[:, tr.STEP]
+    out["version"] = flat[:, tr.VERSION]
+    out["source"] = flat[:, tr.SOURCE]
+    out["damage"] = flat[:, tr.DAMAGE]
+    out["cost"] = flat[:, tr.COST]
+    out["state"] = flat[:, layout.state]
+    out["action"] = flat[:, layout.action]
+    return out
 
 
 def unpack_rows(rows: np.ndarray, layout: tr.TransitionLayout) -> np.ndarray:

@@ -41,6 +41,7 @@ FLAG_AUTH = 1
 MAX_DATAGRAM = 1472  # UDP payload in one 1500-byte Ethernet frame (IPv4, no options)
 MAX_SEQ = 2**63 - 1  # sequence numbers 1..this: int64 arithmetic on them cannot overflow
 _CRC_OFFSET = 28
+_ZERO_CRC = bytes(4)
 
 
 class MsgType(enum.IntEnum):
@@ -100,10 +101,9 @@ def decode(data: bytes | bytearray | memoryview, key: bytes | None = None) -> tu
     expected = HEADER_SIZE + length + (TAG_SIZE if tagged else 0)
     if n != expected:
         raise ProtocolError("length", f"{n} bytes, the header says {expected}")
-    header = bytearray(view[:HEADER_SIZE])
-    header[_CRC_OFFSET:HEADER_SIZE] = b"\0\0\0\0"
     end = HEADER_SIZE + length
-    if zlib.crc32(view[HEADER_SIZE:end], zlib.crc32(header)) != crc:
+    # the header's CRC field counts as zeros: CRC over its first 28 bytes, four zeros, the payload
+    if zlib.crc32(view[HEADER_SIZE:end], zlib.crc32(_ZERO_CRC, zlib.crc32(view[:_CRC_OFFSET]))) != crc:
         raise ProtocolError("crc", "checksum mismatch")
     if key:
         if not tagged:

@@ -3,15 +3,20 @@
 TRANSITIONS from the edge are unpacked into rows and observed by the learner (replay and
 composer); ``runner.updates_per_step`` updates are owed per row received, and a backlog beyond
 ``max_backlog`` updates is dropped and counted (a trainer that cannot keep up with 2000 rows/s
-says how far it fell behind). The driver runs the owed updates with ``train(n, now)`` when it
-likes (between polls, in slices it times). Once none is owed, the newest batch is answered
-with a BATCH_ACK (its last step and the newest version published): the edge in ``sync``
-pacing waits for it, and sends the batch again when no answer comes; a repeat of the last
-batch is answered and not learned from twice. Every ``runner.publish_every`` updates the actor
-is exported and its chunks sent at once (before the answer), but only once the edge runs the
-previous version (the newest version in its rows or its HEARTBEAT) or ``max_version_age_rows``
-rows came in since: under loss the edge would otherwise never complete one. The newest version
-is re-sent every ``resend_s`` until the edge runs it, never into an edge silent for
+says how far it fell behind). The driver runs the owed updates with ``train(n, now)`` while
+``training_due``, when it likes (between polls, in slices it times). Once none is owed, the
+newest batch is answered with a BATCH_ACK (its last step and the newest version published): the
+edge in ``sync`` pacing waits for it, and sends the batch again when no answer comes; a repeat
+of the last batch is answered and not learned from twice. Every ``runner.publish_every``
+updates the actor is exported and its chunks sent, but only once the edge runs the previous
+version (the newest version in its rows or its HEARTBEAT) or ``max_version_age_rows`` rows
+came in since: under loss the edge would otherwise never complete one. A version that falls
+due while only the newest batch's updates are owed waits for them and goes out just before the
+answer (the edge in ``sync`` installs nothing before the answer: its weights in flight are
+then the wire's time, and the version has the batch's updates); one that falls due further
+behind goes out at once. The publish and the answer take a ``train`` call of their own, so the
+time they are sent at is the driver's ``now`` after the last update, not before it. The newest
+version is re-sent every ``resend_s`` until the edge runs it, never into an edge silent for
 ``edge_silent_s``. A HEARTBEAT goes to the edge every ``heartbeat_s`` (its watchdog). The
 edge's BYE ends it.
 """
@@ -53,6 +58,8 @@ class CloudCore(RoleCore):
         self._rows_at_publish = 0
         self._last_send = self._last_beat = -math.inf
         self._ack_owed = -1  # the last step of the newest batch not yet answered
+        self._batch_updates = 0.0  # the updates the newest batch owed
+        self._settle = False  # updates ran and none is owed: publish and answer in the next call
         self._last_steps = np.zeros(0, np.uint64)  # the steps of the last batch learned from
         self.repeated_batches = 0  # batches the edge sent again (answered, not learned twice)
         self.acks = 0
@@ -60,7 +67,8 @@ class CloudCore(RoleCore):
 
     @property
     def training_due(self) -> bool:
-        return self.due >= 1.0
+        """Updates are owed, or the publish and answer that follow them."""
+        return self.due >= 1.0 or self._settle
 
     # -- driver interface -------------------------------------------------------------------
     def get_timer(self) -> float | None:
@@ -88,7 +96,11 @@ class CloudCore(RoleCore):
         self._after(now)
 
     def train(self, n: int, now: float) -> int:
-        """Up to ``n`` of the owed updates (publishing as due); the number run."""
+        """Up to ``n`` of the owed updates, the number run; a call that runs none publishes if
+        a version fell due and answers the batch. A version falling due further behind than
+        the newest batch ends the call, to go out at the start of the next."""
+        if self._publish_or_answer(now):
+            return 0
         ran = 0
         learner = self.learner
         while ran < n and self.due >= 1.0:
@@ -96,11 +108,22 @@ class CloudCore(RoleCore):
             ran += 1
             if learner.update():
                 self.since_publish += 1
-                if self.since_publish >= self.publish_every:
-                    self._maybe_publish(now)
-        if self.due < 1.0:
-            self._answer(now)
+                if self.since_publish >= self.publish_every and self.due > self._batch_updates:
+                    break
+        self._settle = self.due < 1.0
         return ran
+
+    def _publish_or_answer(self, now: float) -> bool:
+        """A version that fell due (see the module's docstring); the answer if no update is
+        owed (True)."""
+        if self.since_publish >= self.publish_every and (
+                self.due < 1.0 or self.due > self._batch_updates):
+            self._maybe_publish(now)
+        if self.due >= 1.0:
+            return False
+        self._settle = False
+        self._answer(now)
+        return True
 
     def stop(self, now: float) -> None:
         if not self.finished:
@@ -136,8 +159,7 @@ class CloudCore(RoleCore):
         if n and np.array_equal(rows["step"], self._last_steps):  # the edge sent it again
             self.repeated_batches += 1
             self._ack_owed = max(self._ack_owed, int(rows["step"][-1]))
-            if self.due < 1.0:
-                self._answer(now)
+            self._publish_or_answer(now)
             return
         self._last_steps = rows["step"].copy()
         for row in messages.unpack_rows(rows, self.layout):
@@ -146,12 +168,12 @@ class CloudCore(RoleCore):
         if n:
             self._edge_runs(int(np.max(rows["version"])))
             self._ack_owed = max(self._ack_owed, int(rows["step"][-1]))
-        self.due += self.utd * n
+        self._batch_updates = self.utd * n
+        self.due += self._batch_updates
         if self.due > self.max_backlog:
             self.dropped_updates += int(self.due - self.max_backlog)
             self.due = self.max_backlog
-        if self.due < 1.0:
-            self._answer(now)
+        self._publish_or_answer(now)
 
     def _edge_runs(self, version: int) -> None:
         """The edge says it runs ``version``: believed up to the newest version published (an

@@ -234,7 +234,7 @@ class EdgeCore(RoleCore):
         self._note_install(now)
         t2 = clock_ns() if clock_ns else 0
         data = messages.encode_action(step, node.version, MODE_CODES[node.mode], int(row[tr.SOURCE]),
-                                      action, messages.ACTION_RESET if damage else 0)
+                                      action.tolist(), messages.ACTION_RESET if damage else 0)
         self._last_action = (step, data)
         t3 = clock_ns() if clock_ns else 0
         if not self.sync:

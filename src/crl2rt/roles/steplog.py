@@ -1,6 +1,7 @@
 """The edge's per-row record: cost, who acted, weight version and step of every row it made.
 
-Preallocated for ``capacity`` rows (rows past it are counted, not stored). The first
+Preallocated for ``capacity`` rows (rows past it are counted, not stored); each row's first
+four fields (step, source, version, cost: protocol/rows.py) are kept by one copy. The first
 ``MAX_EVENTS`` damage events are kept with what led to each: the weight version, the source of
 that step and how many of the ``RECENT`` steps before it the actor had. Sans-IO.
 """
@@ -14,26 +15,23 @@ import numpy as np
 from crl2rt.protocol import rows as tr
 
 MAX_EVENTS = 100
+KEPT = 4  # the row's leading fields kept: step, source, version, cost (in that order)
 RECENT = 400  # control steps before a damage event whose sources are counted in its record
 
 
 class StepLog:
     def __init__(self, capacity: int) -> None:
-        self.cost = np.zeros(capacity, np.float64)
-        self.source = np.zeros(capacity, np.int8)
-        self.version = np.zeros(capacity, np.int64)
-        self.step = np.zeros(capacity, np.int64)
+        self.table = np.zeros((capacity, KEPT), np.float64)  # step, source, version, cost
         self.n = 0
         self.overflow = 0  # rows made past the capacity
         self.damage_events: list[dict] = []
 
     def add(self, row: np.ndarray) -> None:
         i = self.n
-        if i == len(self.cost):
+        if i == len(self.table):
             self.overflow += 1
             return
-        self.cost[i], self.source[i] = row[tr.COST], row[tr.SOURCE]
-        self.version[i], self.step[i] = row[tr.VERSION], row[tr.STEP]
+        self.table[i] = row[:KEPT]
         self.n = i + 1
 
     def damage(self, row: np.ndarray, control_step: int, cloud_silent: bool, shielded: int) -> None:
@@ -41,7 +39,7 @@ class StepLog:
         if len(self.damage_events) >= MAX_EVENTS:
             return
         n = self.n
-        recent = self.source[max(0, n - RECENT) : n]
+        recent = self.table[max(0, n - RECENT) : n, tr.SOURCE]
         self.damage_events.append({
             "step": int(row[tr.STEP]), "control_step": control_step, "version": int(row[tr.VERSION]),
             "source": int(row[tr.SOURCE]), "cloud_silent": cloud_silent,
@@ -50,12 +48,12 @@ class StepLog:
 
     def recent_cost(self, rows: int = 2000) -> float | None:
         n = self.n
-        return float(self.cost[max(0, n - rows) : n].mean()) if n else None
+        return float(self.table[max(0, n - rows) : n, tr.COST].mean()) if n else None
 
     def arrays(self) -> dict[str, np.ndarray]:
-        n = self.n
-        return {"cost": self.cost[:n], "source": self.source[:n], "version": self.version[:n],
-                "step": self.step[:n]}
+        t = self.table[: self.n]
+        return {"cost": t[:, tr.COST].copy(), "source": t[:, tr.SOURCE].astype(np.int8),
+                "version": t[:, tr.VERSION].astype(np.int64), "step": t[:, tr.STEP].astype(np.int64)}
 
     def save(self, path: str | Path) -> None:
         np.savez_compressed(path, **self.arrays())
