@@ -188,10 +188,11 @@ SEEDS = (0, 1)
 @pytest.mark.slow
 def test_crl2rt_pid_beats_pid_alone_on_load1_60hz():
     """Convergence in a short deterministic run, on two seeds, each CRL2RT cell in its own
-    process (both cores). The margin (10 % lower last-quarter cost than PID alone) is well
-    inside what the runs reach with the shipped config: measured 2026-12-17, CRL2RT / PID alone
-    0.53 and 0.66 at 16 000 steps (0.48 and 0.55 at 20 000, 0.35 and 0.49 at 30 000), so a
-    pass does not hang on the luck of a seed; every run must also be free of damage events."""
+    process (both cores). The margin (10 % lower last-quarter cost than PID alone) is inside
+    what the runs reach with the shipped config: measured 2026-12-17 with the publish at the
+    answer, CRL2RT / PID alone 0.22 and 0.80 at 16 000 steps (0.53 and 0.66 with the publish
+    at the 50th update: each change of the update sequence is a new draw of the lives; seed 2
+    gives 0.58); every run must also be free of damage events."""
     from crl2rt.experiment.cells import Cell, run_cell
     from crl2rt.experiment.pool import interruptible_pool
 
