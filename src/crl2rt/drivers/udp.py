@@ -1,9 +1,10 @@
 """The UDP driver: one role core in its own process, over ``protocol/udp.py``, on a real clock.
 
 ``serve`` is the loop of ``crl2rt-plant``, ``crl2rt-edge`` and ``crl2rt-cloud`` alike: it reads
-every waiting datagram into the core, fires the core's timer when it falls due, runs the
-cloud's owed updates in slices of ``slice_s`` between polls (so the trainer never starves the
-link), sends what the core queued, and sleeps on the socket until the next datagram or timer
+the waiting datagrams into the core (at most ``MAX_RECV_BATCH`` a pass, so that a cloud that
+handles rows slower than they come still trains and reports), fires the core's timer when it
+falls due, runs the cloud's owed updates in slices of ``slice_s`` between polls (so the trainer
+never starves the link), sends what the core queued, and sleeps on the socket until the next datagram or timer
 (the last ``spin_s`` before a timer spun, not slept; ``busy`` never sleeps). For the edge it
 also times each reading's path, from the bytes in hand to its datagrams sent. It ends when the
 core has finished (done, the peer's BYE, or a failure) or ``stop()`` says so; ``drain`` then
@@ -18,6 +19,7 @@ from collections.abc import Callable
 
 STATUS_EVERY_S = 1.0
 MAX_SLEEP_S = 0.01
+MAX_RECV_BATCH = 64  # datagrams read per pass before the timers, the trainer and the status
 
 
 def _send(core, endpoint) -> None:
@@ -42,7 +44,9 @@ def serve(core, endpoint, clock: Callable[[], float], stop: Callable[[], bool], 
                 core.stop(clock())
                 _send(core, endpoint)
                 break
-            while (got := endpoint.recv()) is not None:
+            for _ in range(MAX_RECV_BATCH):
+                if (got := endpoint.recv()) is None:
+                    break
                 data, address = got
                 t0 = clock_ns()
                 core.receive_datagram(data, address, clock())
