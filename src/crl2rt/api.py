@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from crl2rt.config import Config, load_config
-from crl2rt.paper import CONDITIONS, CONTROLLERS
+from crl2rt.paper import CONDITIONS, MATRIX_CONTROLLERS
 
 
 def load(*, condition: str = "load1-60hz", config: str | Path | None = None,
@@ -58,7 +58,7 @@ def demo(*, steps: int = 16_000, out: str | Path = "runs/demo", condition: str =
 
 def matrix(*, preset: str = "quick", out: str | Path = "runs/experiment",
            seeds: Sequence[int] = (0,), conditions: Sequence[str] = CONDITIONS,
-           controllers: Sequence[str] = CONTROLLERS, rl: Sequence[str] = (),
+           controllers: Sequence[str] = MATRIX_CONTROLLERS, rl: Sequence[str] = (),
            workers: int | None = None, progress: bool = False) -> list[dict[str, Any]]:
     """``crl2rt experiment``: the cells' rows (finished cells in ``out`` are read back)."""
     from crl2rt.experiment.cells import cells_for

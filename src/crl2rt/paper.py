@@ -22,11 +22,29 @@ TABLE11: dict[str, dict[str, tuple[float, float]]] = {
 }
 
 CONDITIONS = ("load1-20hz", "load1-40hz", "load1-60hz", "load2-20hz", "load2-40hz", "load2-60hz")
-# The one list of classical-controller names, in the paper's order; control.controllers
-# registers one class under each.
-CONTROLLERS = tuple(TABLE11)
+# The Table 11 row each of our controllers is compared with. "mrac-paper" is our MRAC code with
+# the parameters of controllers.mrac_paper (configs/default.yaml): a paper-level baseline,
+# calibrated on MRAC alone to land within x1.5 of the paper's MRAC column, so it is compared
+# with the paper's MRAC row as "mrac" is.
+PAPER_ROW = {"pid": "pid", "apid": "apid", "mrac": "mrac", "mrac-paper": "mrac"}
+# The one list of classical-controller names: the paper's three in its order, then ours;
+# control.controllers registers one under each, configured by controllers.<config_key(name)>.
+CONTROLLERS = tuple(PAPER_ROW)
+# The matrix's controllers unless others are asked for: the paper's three (mrac-paper adds six
+# CRL2RT cells, a third more wall time; `--controllers mrac-paper` runs them)
+MATRIX_CONTROLLERS = tuple(TABLE11)
+
+
+def config_key(controller: str) -> str:
+    """The controller's section under ``controllers`` in the config ("mrac-paper": mrac_paper)."""
+    return controller.replace("-", "_")
+
+
+def paper_costs(controller: str, condition: str) -> tuple[float, float]:
+    """The paper's Table 11 (traditional control, CRL mode) costs our controller is compared with."""
+    return TABLE11[PAPER_ROW[controller]][condition]
 
 
 def paper_traditional_cost(controller: str, condition: str) -> float:
     """The paper's 'Traditional Control' last-quarter cost for that cell."""
-    return TABLE11[controller][condition][0]
+    return paper_costs(controller, condition)[0]

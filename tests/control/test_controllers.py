@@ -46,9 +46,9 @@ def test_integral_does_not_wind_up_while_saturated(cfg):
 
 
 def test_integral_is_bounded_by_its_limit(cfg):
-    pid = make_controller("pid", cfg.controllers.__class__(
-        pid=cfg.controllers.pid.__class__(kp=0.0, ki=1e-6, kd=0.0, integral_limit=0.01),
-        apid=cfg.controllers.apid, mrac=cfg.controllers.mrac))
+    pid = make_controller("pid", dataclasses.replace(
+        cfg.controllers,
+        pid=cfg.controllers.pid.__class__(kp=0.0, ki=1e-6, kd=0.0, integral_limit=0.01)))
     out = np.empty(4)
     for _ in range(1000):
         pid.act(np.full(4, 1.0), np.zeros(4), np.zeros(4), DT, out)
@@ -151,6 +151,8 @@ def test_the_registry_and_the_config_take_their_names_from_paper_controllers():
     from crl2rt.paper import CONTROLLERS as NAMES
 
     assert tuple(CONTROLLERS) == NAMES
-    assert all(cls.name == name for name, cls in CONTROLLERS.items())
+    # the paper's three by their class's name; mrac-paper is the MRAC class (tests/control/test_mrac_paper.py)
+    assert all(CONTROLLERS[name].name == name for name in ("pid", "apid", "mrac"))
+    assert CONTROLLERS["mrac-paper"] is CONTROLLERS["mrac"]
     field = next(f for f in dataclasses.fields(EdgeConfig) if f.name == "controller")
     assert field.metadata["choices"] == NAMES

@@ -9,15 +9,15 @@ import pytest
 
 from crl2rt.config import load_config
 from crl2rt.experiment.cells import CURVE_BIN, PRESETS, Cell, cells_for, finished, run_cell, save_cell
-from crl2rt.paper import CONDITIONS, CONTROLLERS
+from crl2rt.paper import CONDITIONS, MATRIX_CONTROLLERS
 
 
 def test_the_quick_matrix_is_every_table11_cell_both_ways_plus_the_rl_agents():
     cells = cells_for("quick", seeds=[0, 1])
     table = [c for c in cells if c.mode != "rl"]
-    assert len(table) == len(CONDITIONS) * len(CONTROLLERS) * 2 * 2
+    assert len(table) == len(CONDITIONS) * len(MATRIX_CONTROLLERS) * 2 * 2
     assert {(c.condition, c.agent, c.mode) for c in table} == {
-        (c, k, m) for c in CONDITIONS for k in CONTROLLERS for m in ("classical", "crl2rt")}
+        (c, k, m) for c in CONDITIONS for k in MATRIX_CONTROLLERS for m in ("classical", "crl2rt")}
     rl = [c for c in cells if c.mode == "rl"]
     assert {c.agent for c in rl} == {"td3", "sac"} and all(c.steps == PRESETS["quick"].rl_steps for c in rl)
     assert len({c.name for c in cells}) == len(cells)

@@ -42,6 +42,18 @@ def test_seeds_are_averaged():
     assert rec[0]["crl2rt"] == pytest.approx(0.05) and rec[0]["seeds"] == 2
 
 
+def test_mrac_paper_is_compared_with_the_papers_mrac_row():
+    rows = [_row("load1-40hz", k, mode, c) for k in ("mrac", "mrac-paper")
+            for mode, c in (("classical", 0.08), ("crl2rt", 0.06))]
+    md, rec = tables.table11(rows)
+    by = {r["controller"]: r for r in rec}
+    assert list(by) == ["mrac", "mrac-paper"]  # its own row, after mrac's
+    assert by["mrac-paper"]["paper_improvement"] == by["mrac"]["paper_improvement"]
+    pa, pb = TABLE11["mrac"]["load1-40hz"]
+    assert by["mrac-paper"]["paper_improvement"] == pytest.approx((pa - pb) / pa)
+    assert "| MRAC-PAPER | load1-40hz |" in md
+
+
 def test_rl_table_ratio_against_the_best_crl2rt_cell():
     rows = [_row("load1-60hz", "pid", "crl2rt", 0.05), _row("load1-60hz", "mrac", "crl2rt", 0.02),
             _row("load1-60hz", "td3", "rl", 0.2, damage=30)]

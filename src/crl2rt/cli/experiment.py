@@ -21,7 +21,7 @@ from pathlib import Path
 
 from crl2rt.cli.args import add_set_option, choices_list, overrides, positive
 from crl2rt.extras import require_extras
-from crl2rt.paper import CONDITIONS, CONTROLLERS
+from crl2rt.paper import CONDITIONS, CONTROLLERS, MATRIX_CONTROLLERS
 
 
 def _seeds(text: str) -> list[int]:
@@ -128,8 +128,10 @@ def add_parser(sub) -> None:
     ex.add_argument("--seeds", type=_seeds, default=[0], help="comma-separated seeds (default 0)")
     ex.add_argument("--conditions", type=choices_list(CONDITIONS), default=list(CONDITIONS),
                     help="comma-separated subset of: " + ", ".join(CONDITIONS))
-    ex.add_argument("--controllers", type=choices_list(CONTROLLERS), default=list(CONTROLLERS),
-                    help="comma-separated subset of: " + ", ".join(CONTROLLERS))
+    ex.add_argument("--controllers", type=choices_list(CONTROLLERS),
+                    default=list(MATRIX_CONTROLLERS),
+                    help="comma-separated subset of: " + ", ".join(CONTROLLERS)
+                    + " (default: the paper's " + ",".join(MATRIX_CONTROLLERS) + ")")
     ex.add_argument("--rl", type=choices_list((*RL_AGENTS, "none")), default=None,
                     help="off-the-shelf agents: td3,sac (default) or none")
     ex.add_argument("--steps", type=positive(int), default=None,

@@ -202,10 +202,21 @@ class MRACConfig(PIDConfig):
 
 
 @dataclass(frozen=True)
+class PaperMRACConfig(MRACConfig):
+    """``mrac-paper``: the MRAC of ``mrac`` with a weaker model-inverse feedforward, calibrated
+    on MRAC alone to land within x1.5 of the paper's Table 11 MRAC column (docs/learning.md)."""
+
+    feedforward_gain: float = param(lo=0, hi=1, source="calibrated")
+
+
+@dataclass(frozen=True)
 class ControllersConfig:
+    """One section per name of ``paper.CONTROLLERS``, under ``paper.config_key(name)``."""
+
     pid: PIDConfig
     apid: APIDConfig
     mrac: MRACConfig
+    mrac_paper: PaperMRACConfig
 
 
 # ---------------------------------------------------------------------------------------------

@@ -98,6 +98,18 @@ controllers:
     model_pole: 0.0        # reference model y_m[k+1] = p y_m[k] + (1 - p) r[k+1]
     feedforward_gain: 0.5
     b_min: 1.0e-4
+  mrac_paper:              # controller mrac-paper: the MRAC above with a weaker feedforward, a
+                           # paper-level baseline (docs/learning.md); every other value as mrac's
+    kp: 0.576
+    ki: 2.4e-5
+    kd: 8.4e-4
+    integral_limit: 50.0
+    ar_order: 2
+    forgetting: 0.999
+    rls_init_cov: 1000.0
+    model_pole: 0.0
+    feedforward_gain: 0.005  # MRAC alone within x1.5 of Table 11's MRAC column, all six    [calibrated]
+    b_min: 1.0e-4
 
 network:                   # actor on edge and cloud, critic on the cloud only
   actor_hidden: [64, 64]   # Fig. 7's compact actor; 80-64-64-4                 [assumed]
@@ -107,7 +119,7 @@ network:                   # actor on edge and cloud, critic on the cloud only
   critic_activation: tanh   # relu critics died under Lion's sign updates here (docs/learning.md) [calibrated]
 
 edge:                      # time-interleaving, Alg. 1
-  controller: pid          # the classical controller in the interleave: pid | apid | mrac
+  controller: pid          # the classical controller in the interleave: pid | apid | mrac | mrac-paper
   classical_steps: 1       # classical steps per cycle (even k with the paper's 1:1)  [paper]
   actor_steps: 1           # actor steps per cycle (odd k); 0 = classical only        [paper]
   ticp: 0.3                # ε_TICP, Eq. 55: perturbation drawn uniformly in [-ε, ε]      [calibrated]

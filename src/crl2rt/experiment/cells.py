@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from crl2rt.paper import CONDITIONS, CONTROLLERS
+from crl2rt.paper import CONDITIONS, MATRIX_CONTROLLERS
 
 RL_AGENTS = ("td3", "sac")
 CURVE_BIN = 500  # steps per point of the cost-over-training curve
@@ -81,7 +81,7 @@ PRESETS = {
 }
 
 
-def cells_for(preset: str, seeds=(0,), conditions=CONDITIONS, controllers=CONTROLLERS,
+def cells_for(preset: str, seeds=(0,), conditions=CONDITIONS, controllers=MATRIX_CONTROLLERS,
               rl_agents=RL_AGENTS, steps: int | None = None,
               overrides: tuple[tuple[str, Any], ...] = ()) -> list[Cell]:
     """The preset's cells; ``overrides`` (config key, value) apply after the preset's own."""

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from crl2rt.experiment.cells import CURVE_BIN, load_curve
-from crl2rt.paper import CONDITIONS, CONTROLLERS, TABLE11
+from crl2rt.paper import CONDITIONS, CONTROLLERS, paper_costs
 
 COLUMNS = ("condition", "controller", "mode", "seed", "steps", "cost_last_quarter", "cost_mean",
            "damage_events", "updates", "wall_s")
@@ -57,7 +57,7 @@ def table11(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
             if a is None or b is None:
                 continue
             imp = (a["cost"] - b["cost"]) / a["cost"]
-            pa, pb = TABLE11[k][c]
+            pa, pb = paper_costs(k, c)  # mrac-paper against the paper's MRAC row
             pimp = (pa - pb) / pa
             need = 0.0 if c.endswith("20hz") else pimp
             met = imp >= need and b["damage"] == 0
