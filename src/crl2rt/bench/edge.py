@@ -22,6 +22,7 @@ import numpy as np
 
 from crl2rt.config import load_config
 from crl2rt.control.actor import ActorWeights, NumpyActor, decode_blob, encode_blob, xavier_weights
+from crl2rt.drivers.inprocess import ADDRESS, CLOUD, EDGE, PLANT
 from crl2rt.edge.hygiene import realtime_loop
 from crl2rt.roles.core import RoleCore
 from crl2rt.roles.edge import EdgeCore
@@ -30,7 +31,6 @@ from crl2rt.roles.plant import PlantCore
 
 PAPER_SLOWEST_US = 395.0  # the paper's slowest cycle, Table 7 (2534 Hz)
 TARGETS = {"path_vs_actor": 3.0, "path_p999_vs_median": 3.0, "numpy_vs_torch": 4.0}
-PLANT, EDGE, CLOUD = ("10.0.0.1", 9100), ("10.0.0.2", 9101), ("10.0.0.3", 9102)
 
 
 class TorchActor:
@@ -82,10 +82,9 @@ class HandshakeOnly(RoleCore):
 def _path(cfg, blob: bytes, steps: int, actor=None, progress=None) -> EdgeCore:
     """``steps`` readings through a fresh edge core; its telemetry holds the path's stages."""
     h = cfg.hash()
-    address = {"plant": PLANT, "edge": EDGE, "cloud": CLOUD}
 
     def links(role: str, *peers: str, paced: bool = True) -> Links:
-        return Links(role, h, {p: address[p] for p in peers}, pacing="lockstep" if paced else None)
+        return Links(role, h, {p: ADDRESS[p] for p in peers}, pacing="lockstep" if paced else None)
 
     clock = time.perf_counter_ns
     plant = PlantCore(cfg, links("plant", "edge"), "lockstep", steps)
