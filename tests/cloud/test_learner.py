@@ -190,3 +190,19 @@ def test_the_level_exponent_is_fitted_from_the_rows_and_given_to_the_composer(cf
     assert learner.composer.level_exponent == pytest.approx(expected, abs=1e-9)
     if rule == "fit":
         assert learner.level_fit.groups == 3
+
+
+def test_rows_of_the_classical_controller_alone_train_the_critic_but_no_segment(cfg):
+    """The guard's holds and audits (source 3) ran no weights: the composer does not judge them."""
+    c = cfg.replace(**{"composer.segment_steps": 400})
+    learner = Learner(c, "cpu")
+    layout = tr.TransitionLayout(c.task.state_dim)
+    for k in range(1000):
+        row = _row(layout, k, 0.1)
+        row[tr.SOURCE] = tr.SOURCE_ALONE
+        learner.observe(row)
+    assert learner.counters.rows == 1000 and learner.counters.tuples == 999
+    assert learner.counters.segments == 0 and learner.counters.segment_rows == 0
+    assert learner.live_rows == 0  # not folded into the mean of the weights the edge ran
+    _feed_costs(learner, [0.1] * 400, start=1000)
+    assert learner.counters.segments == 1

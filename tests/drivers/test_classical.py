@@ -9,6 +9,7 @@ import pytest
 from crl2rt.config import load_config
 from crl2rt.drivers import inprocess
 from crl2rt.drivers.classical import run_classical
+from crl2rt.protocol import rows as tr
 
 STEPS = 1500
 
@@ -27,7 +28,8 @@ def test_the_fast_path_equals_the_role_cores_step_for_step(controller, damage_de
     assert cores.damage_events == fast.damage_events
     assert (fast.damage_events > 100) == bool(damage_deg)
     assert cores.wire["plant"]["resets"] == fast.damage_events
-    assert cores.updates == 0 and np.all(cores.sources == 0) and np.all(cores.versions == 0)
+    assert cores.updates == 0 and np.all(cores.versions == 0)
+    assert np.all(cores.sources == tr.SOURCE_ALONE)  # the classical controller alone
     assert cores.cost_last_quarter() == fast.cost_last_quarter()
 
 

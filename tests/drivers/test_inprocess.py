@@ -13,6 +13,7 @@ import pytest
 from crl2rt.config import load_config
 from crl2rt.drivers import inprocess
 from crl2rt.drivers.classical import run_classical
+from crl2rt.protocol import rows as tr
 from crl2rt.protocol.faults import FaultSpec
 
 pytest.importorskip("torch")
@@ -34,7 +35,8 @@ def test_crl2rt_run_is_deterministic_and_interleaves(cfg):
     # one update per row, from the learner's start_step on, every 20 a version installed
     assert steps - small.learner.start_step - 2 <= s["updates"] <= steps
     assert s["weights_installed"] >= steps // 20 - 2
-    assert s["learner"]["segments"] == steps // 200  # the last batch too reached the cloud
+    # the last batch too reached the cloud; the rows before the first weights are no segment's
+    assert s["learner"]["segments"] == int(np.sum(a.sources != tr.SOURCE_ALONE)) // 200
     # once weights are in, the paper's schedule: odd steps actor (or its fallback), but for
     # the step that installed the first weights, a classical slot (a batch closes every 4th
     # row, so the weights that came with its answer are in from the odd step after it)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from crl2rt.control.actor import constant_blob
-from crl2rt.edge.guard import MAX_BACKOFF, MAX_RECORDS, NONE, PROBE, RELEASE, TRIP, Guard
+from crl2rt.edge.guard import AUDIT, MAX_BACKOFF, MAX_RECORDS, NONE, PROBE, REGRESS, RELEASE, TRIP, Guard
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
 from crl2rt.protocol import rows as tr
@@ -96,6 +96,61 @@ def test_the_first_trips_are_recorded_and_all_are_counted():
     assert [r["version"] for r in g.report()["trips"]][:3] == [1, 2, 3]
 
 
+SLOW, EVERY, AUDIT_STEPS = 100, 400, 60
+
+
+def _two_tier() -> Guard:
+    return Guard(W, SETTLE, margin=0.25, margin_abs=0.02, hold=HOLD, regress_window=SLOW,
+                 regress_margin=0.05, audit_every=EVERY, audit_steps=AUDIT_STEPS)
+
+
+def test_a_regime_slightly_worse_trips_the_no_regression_tier_not_the_fast_one():
+    g = _two_tier()
+    _feed(g, 100, 0.36, in_force=False)
+    events = _feed(g, 300, 0.36 * 1.07, in_force=True, version=2, start=100)
+    # 7 % worse: over the margin 0.05 sqrt(SLOW / n) once n > 51; under the fast tier's 25 %
+    assert events.index(TRIP) == SETTLE + 52 - 1 and g.regressions == 1 and g.condemned == 2
+    (record,) = g.report()["trips"]
+    assert record["tier"] == REGRESS and record["ratio"] == pytest.approx(0.36 * 1.07)
+
+
+def test_a_regime_inside_the_no_regression_margin_never_trips():
+    g = _two_tier()
+    _feed(g, 100, 0.36, in_force=False)
+    events = _feed(g, 5000, 0.36 * 1.049, in_force=True, start=100)
+    assert TRIP not in events and g.trips == 0
+
+
+def test_a_short_regime_is_judged_from_a_quarter_window_with_a_wider_margin():
+    g = _two_tier()
+    _feed(g, 100, 0.36, in_force=False)
+    # 1.09 trips the full window (margin 0.05) but not a quarter of it (margin 0.10)
+    events = _feed(g, SETTLE + SLOW // 4, 0.36 * 1.09, in_force=True, start=100)
+    assert TRIP not in events
+    assert TRIP in _feed(g, SLOW, 0.36 * 1.09, in_force=True, start=300)
+
+
+def test_audits_measure_the_classical_controller_again_and_give_the_actor_back():
+    g = _two_tier()
+    _feed(g, 100, 0.36, in_force=False)
+    events = _feed(g, SETTLE + SLOW, 0.36, in_force=True)
+    assert events[-1] == AUDIT and g.holding and g.audits == 1  # the first once the window filled
+    held = _feed(g, SETTLE + AUDIT_STEPS, 0.30, in_force=True)  # the same version: no trip owed
+    assert held[-1] == RELEASE and not g.holding and g.trips == 0
+    assert g.baseline < 0.36  # the classical controller got better: the baseline follows
+    events = _feed(g, SETTLE + EVERY, g.baseline, in_force=True)
+    assert events[-1] == AUDIT and g.audits == 2  # then every EVERY steps under the actor
+
+
+def test_no_audit_while_the_actor_is_far_better_than_the_baseline():
+    g = _two_tier()
+    _feed(g, 100, 0.36, in_force=False)
+    _feed(g, SETTLE + SLOW, 0.36, in_force=True)
+    _feed(g, SETTLE + AUDIT_STEPS, 0.36, in_force=True)  # the first audit always runs
+    events = _feed(g, 5 * EVERY, 0.36 * 0.5, in_force=True)
+    assert AUDIT not in events and g.audits == 1 and not g.holding
+
+
 # -- a real plant and a real EdgeNode -----------------------------------------------------------
 def _blob(shape, kind) -> bytes:
     """Every weight and bias +5, -5, ±9 alternating, or 0 (a zero residual)."""
@@ -137,7 +192,7 @@ def test_saturating_weights_go_classical_within_500_steps(cfg, kind):
     assert trip["version"] == 1 and trip["ratio"] > trip["threshold"]
     acted = node.counters.actor
     _loop(node, plant, k + 1, 200, phi)
-    assert node.counters.actor == acted and node.transition[tr.SOURCE] == tr.SOURCE_CLASSICAL
+    assert node.counters.actor == acted and node.transition[tr.SOURCE] == tr.SOURCE_ALONE
 
 
 def test_each_saturating_version_trips_and_a_zero_correction_one_brings_the_actor_back(cfg):
@@ -164,7 +219,9 @@ def test_a_zero_correction_actor_never_trips(cfg):
     node.offer_weights(_blob(node.shape, 0.0), 1)  # from the first step: probed first
     _loop(node, plant, 0, 4000, phi)
     assert node.counters.guard_trips == 0 and node.counters.guard_probes == 1
-    assert node.mode == "interleaved" and node.counters.actor > 1700
+    # the first audit (1 000 steps alone) once the no-regression window has filled
+    assert node.counters.guard_audits == 1 and node.guard.held_steps < 1400
+    assert node.mode == "interleaved" and node.counters.actor > 1300
 
 
 def test_the_classical_controllers_own_costs_never_trip(cfg):
@@ -177,7 +234,8 @@ def test_the_classical_controllers_own_costs_never_trip(cfg):
         costs[k] = node.transition[tr.COST]
     e = cfg.edge
     g = Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin, e.guard_margin_abs,
-              e.guard_hold_steps)
+              e.guard_hold_steps, e.guard_regress_window_steps, e.guard_regress_margin,
+              e.guard_audit_every_steps, e.guard_audit_steps)
     events = [g.observe(c, lv, k >= 300, 1, k) for k, (c, lv) in
               enumerate(zip(costs, levels, strict=True))]
-    assert g.armed and TRIP not in events and PROBE not in events
+    assert g.armed and TRIP not in events and PROBE not in events and g.audits == 1

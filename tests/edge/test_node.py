@@ -8,7 +8,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from crl2rt.control.actor import NumpyActor, decode_blob, encode_blob, xavier_weights
+from crl2rt.control.actor import NumpyActor, constant_blob, decode_blob, encode_blob, xavier_weights
 from crl2rt.control.controllers import make_controller
 from crl2rt.control.cpg import CPG
 from crl2rt.edge.hygiene import realtime_loop
@@ -61,15 +61,15 @@ def test_configurable_ratio(cfg):
 
 def test_waiting_and_forced_classical_only_modes(cfg):
     node = EdgeNode(cfg)
-    assert node.mode == "waiting"
-    assert all(r[tr.SOURCE] == tr.SOURCE_CLASSICAL for r in _run(node, _readings(10)))
+    assert node.mode == "waiting"  # the classical controller alone: no ε_TICP without weights
+    assert all(r[tr.SOURCE] == tr.SOURCE_ALONE for r in _run(node, _readings(10)))
     node.offer_weights(_blob(node), 1)
     node.step(10, np.zeros(4), 0.0)
     assert node.mode == "interleaved" and node.version == 1
     node.force_classical(True)
     assert node.mode == "classical-only"
     rows = _run(node, _readings(10), start=11)
-    assert all(r[tr.SOURCE] == tr.SOURCE_CLASSICAL for r in rows)
+    assert all(r[tr.SOURCE] == tr.SOURCE_ALONE for r in rows)
     assert all(r[tr.VERSION] == 1 for r in rows)  # weights stay installed meanwhile
     node.force_classical(False)
     assert node.mode == "interleaved"
@@ -89,16 +89,32 @@ def test_classical_only_equals_the_bare_controller_every_step(cfg):
         assert np.array_equal(action, out)
 
 
-def test_ticp_offsets_classical_actions_within_epsilon(cfg):
-    eps = cfg.edge.ticp
-    perturbed, plain = EdgeNode(cfg), EdgeNode(cfg, classical_only=True)
-    phis = _readings(400) * 0.05  # small errors: the PID output stays inside the clamp
-    offsets = []
+def _exploring(cfg) -> EdgeNode:
+    """A node with a zero-correction residual actor in force: the controller runs every step, as
+    the plain one does, with ε_TICP on its classical slots; the guard off (no probe hold)."""
+    node = EdgeNode(cfg.replace(**{"edge.actor_mode": "residual", "edge.guard_window_steps": 0}))
+    node.offer_weights(constant_blob(node.shape, 0.0), 1)
+    return node
+
+
+def _classical_slots(perturbed: EdgeNode, plain: EdgeNode, phis: np.ndarray):
+    """(perturbed, plain) actions on the perturbed node's classical slots, step by step."""
     for k, phi in enumerate(phis):
         a, b = perturbed.step(k, phi, 0.0).copy(), plain.step(k, phi, 0.0)
+        if perturbed.transition[tr.SOURCE] == tr.SOURCE_CLASSICAL:
+            yield a, b
+
+
+def test_ticp_offsets_classical_actions_within_epsilon(cfg):
+    eps = cfg.edge.ticp
+    perturbed, plain = _exploring(cfg), EdgeNode(cfg, classical_only=True)
+    phis = _readings(800) * 0.05  # small errors: the PID output stays inside the clamp
+    offsets = []
+    for a, b in _classical_slots(perturbed, plain, phis):
         offsets.extend(a - b)
     offsets = np.asarray(offsets)
     assert offsets.min() >= -eps - 1e-12 and offsets.max() <= eps + 1e-12
+    assert len(offsets) == 4 * 400  # the even steps of 800
     assert offsets.std() == pytest.approx(eps / np.sqrt(3), rel=0.1)  # uniform on [-ε, ε]
     assert abs(offsets.mean()) < eps / 10
 
@@ -106,10 +122,9 @@ def test_ticp_offsets_classical_actions_within_epsilon(cfg):
 def test_relative_ticp_scales_the_controllers_action(cfg):
     eps = cfg.edge.ticp
     rel = cfg.replace(**{"edge.ticp_mode": "relative"})  # the default
-    perturbed, plain = EdgeNode(rel), EdgeNode(rel, classical_only=True)
+    perturbed, plain = _exploring(rel), EdgeNode(rel, classical_only=True)
     ratios = []
-    for k, phi in enumerate(_readings(400) * 0.05):
-        a, b = perturbed.step(k, phi, 0.0).copy(), plain.step(k, phi, 0.0)
+    for a, b in _classical_slots(perturbed, plain, _readings(800) * 0.05):
         assert np.all(np.abs(a - b) <= eps * np.abs(b) + 1e-12)  # a = b (1 + u), |u| <= ε
         ratios.extend((a / b - 1.0)[np.abs(b) > 1e-6])
     assert np.std(ratios) == pytest.approx(eps / np.sqrt(3), rel=0.1)
@@ -295,7 +310,7 @@ def test_steps_allocate_nothing(cfg, controller, actor_mode, ticp_mode):
                                "edge.actor_mode": actor_mode, "edge.ticp_mode": ticp_mode})
     node = EdgeNode(long_hold, controller=controller, timer=time.perf_counter_ns)
     node.offer_weights(_blob(node), 1)
-    phis = _readings(12_000)
+    phis = _readings(15_000)
     steps = list(range(len(phis)))
     held = np.full(4, 0.25)  # the plant reports a held action on every third step
 
@@ -304,15 +319,15 @@ def test_steps_allocate_nothing(cfg, controller, actor_mode, ticp_mode):
             node.take_applied(steps[k], held)
         node.step(steps[k], phis[k], 0.0)
 
-    for k in range(2000):
+    for k in range(5000):  # long enough to fill the guard's windows (rings of Python floats)
         step(k)
     tracemalloc.start()
     try:
-        for k in range(2000, 2100):  # counters (Python ints) are now objects made while tracing
+        for k in range(5000, 5100):  # counters (Python ints) are now objects made while tracing
             step(k)
         start, _ = tracemalloc.get_traced_memory()
         tracemalloc.reset_peak()
-        for k in range(2100, 12_000):
+        for k in range(5100, 15_000):
             step(k)
         end, peak = tracemalloc.get_traced_memory()
     finally:

@@ -12,6 +12,7 @@ from crl2rt.config import load_config
 from crl2rt.control.actor import encode_blob, xavier_weights
 from crl2rt.edge.node import EdgeNode
 from crl2rt.protocol import chunks, messages
+from crl2rt.protocol import rows as tr
 from crl2rt.protocol.wire import MsgType
 from crl2rt.roles.edge import EdgeCore
 from crl2rt.roles.links import Links
@@ -144,7 +145,7 @@ def test_a_damage_event_is_reported_with_its_step_and_what_ran_before_it():
     assert b.edge.node.counters.damage == 1 and b.actions[5][4] == messages.ACTION_RESET
     [event] = b.edge.report(b.now)["damage_events"]
     assert event["step"] == 5 and event["version"] == 0 and not event["cloud_silent"]
-    assert event["source"] == 0 and event["actor_steps_of_last_400"] == 0  # no actor installed
+    assert event["source"] == tr.SOURCE_ALONE and event["actor_steps_of_last_400"] == 0  # no actor
 
 
 def test_until_the_plant_resets_the_edge_asks_again_and_counts_the_damage_once():
@@ -213,7 +214,7 @@ def test_sync_a_silent_cloud_releases_the_hold_and_means_classical_only_until_he
     assert b.edge.sync_counts["hold_timeouts"] == 0
     for k in range(5, 13):  # batches still go out; their ACTIONs are not held
         assert len(b.sensor(k)) == 1
-    assert all(a[3] == 0 for a in b.actions[5:])  # classical source on every step
+    assert all(a[3] == tr.SOURCE_ALONE for a in b.actions[5:])  # the controller alone every step
     b.from_cloud(MsgType.HEARTBEAT, messages.encode_cold({}))
     assert not b.edge.cloud_silent and b.edge.node.mode == "interleaved"
     assert b.edge.cloud_events[-1]["silent"] is False

@@ -4,12 +4,13 @@ Per ``update()``: one critic step on a batch of ``critic_batch`` (512) tuples wi
 target (Eq. 41-42: delta = r + gamma Q(s', a') - Q(s, a), a' the action actually taken next,
 no bootstrap past a damage), then one actor step on ``actor_batch`` (16) states minimising
 Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tuples exist.
-``observe(row)`` takes every edge transition; every ``segment_steps`` rows the policy composer
-(Alg. 2) decides the actor weights the next segment starts from, judging the segment by its
-cost divided by the level of its reference (the cost of not tracking at all, lambda sum |r_k|
-over the segment) to the power p, 1 or fitted online (``composer.level_rule``,
-cloud/difficulty.py), so that the random amplitude schedule does not decide which segment looks
-better. Every
+``observe(row)`` takes every edge transition; every ``segment_steps`` rows under the actor
+(rows of the classical controller alone, source 3, train the critic but are no part of a
+segment: no weights ran there) the policy composer (Alg. 2) decides the actor weights the
+next segment starts from, judging the segment by its cost divided by the level of its
+reference (the cost of not tracking at all, lambda sum |r_k| over the segment) to the power p,
+1 or fitted online (``composer.level_rule``, cloud/difficulty.py), so that the random
+amplitude schedule does not decide which segment looks better. Every
 ``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
 It also sums, row by row, the weights it last exported (taken as what the edge ran), so that
 the composer can keep their mean over the segment (``composer.best_weights: mean``).
@@ -104,6 +105,9 @@ class Learner:
         c = self.counters
         if self.replay.observe(row):
             c.tuples += 1
+        c.rows += 1
+        if row[tr.SOURCE] == tr.SOURCE_ALONE:
+            return  # the classical controller alone (the guard's holds and audits): no weights ran
         cc = self.cfg.composer
         n = c.segment_rows
         self.segment_costs[n] = cost = row[tr.COST]
@@ -111,7 +115,6 @@ class Learner:
         self.segment_levels[n] = level = self.row_level(row)
         if self.level_fit is not None:
             self.level_fit.add(cost, level)
-        c.rows += 1
         self.live_rows += 1
         c.segment_rows = n = n + 1
         if not cc.enabled:

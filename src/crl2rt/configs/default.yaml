@@ -135,6 +135,13 @@ edge:                      # time-interleaving, Alg. 1
   guard_margin: 0.25       # relative margin over the classical ratio                         [calibrated]
   guard_margin_abs: 0.02   # absolute margin (MRAC's own windows vary 0.003-0.022 at 20 Hz)   [calibrated]
   guard_hold_steps: 1000   # 0.5 s classical after a trip, doubled per trip in a row (<= 64x) [assumed]
+  # its no-regression tier (docs/learning.md, "The no-regression guarantee"): a trip when the
+  # ratio over the last window under the actor exceeds the classical one's (1 + margin), the
+  # margin widened as sqrt(window / n) while only n steps are in; audits re-measure the baseline
+  guard_regress_window_steps: 2000  # 1 s: two amplitude holds                          [assumed]
+  guard_regress_margin: 0.05        # PID alone's 2000-step ratio varies 1.8-6.6 % (cv) [assumed]
+  guard_audit_every_steps: 8000     # 4 s of actor steps in a row, then                 [assumed]
+  guard_audit_steps: 1000           # 0.5 s of the classical controller alone           [assumed]
 
 learner:                   # Section VI-B
   gamma: 0.9               # discount                                         [paper]

@@ -2,9 +2,11 @@
 
 Owns one decision: may the actor act? The classical controller is the simplex's safe
 controller; the guard measures what the plant does under the actor against what it does under
-the classical controller alone, and bars the actor (guard-held classical-only) when the actor
-does clearly worse. Sans-IO: the node calls ``observe`` once per fresh step with that step's
-cost (Eq. 17, measured before the action) and the reference's own size; no clock, no torch.
+the classical controller alone, and bars the actor (guard-held classical-only: no actor, no
+ε_TICP) when the actor does clearly worse (the fast tier) or, over a longer window, any worse
+(the no-regression tier; docs/learning.md states what it promises). Sans-IO: the node calls
+``observe`` once per fresh step with that step's cost (Eq. 17, measured before the action) and
+the reference's own size; no clock, no torch.
 
 The statistic is the relative tracking error of a window, R = Σ c_k / Σ ℓ_k over its steps,
 with ℓ_k = λ Σ_i |r_k,i| the cost of not moving at all. It uses every step of the window,
@@ -14,56 +16,109 @@ and classical slots under the same weights do not differ (measured: docs/reliabi
 Dividing by ℓ removes the reference's amplitude draws: PID's 200-step R stays within
 0.33-0.38 at load1-60hz while its mean cost moves 0.11-0.19.
 
-- **Baseline** R_c: the same ratio over steps with the actor not acting (before the first
+- **Baseline** R_c: the same ratio over the classical controller alone (steps before the first
   weights, while classical-only), exponentially weighted over ``BASE_MEMORY`` windows. Armed
-  once it holds ``window`` steps.
+  once it holds ``window`` steps. An **audit** refreshes it: after ``audit_every`` steps under
+  the actor without a break, the actor is held off for ``audit_steps`` (plus ``settle``), so
+  that an adaptive controller's improvement over the life moves the baseline with it. The first
+  comes once the window has filled and replaces the baseline (until then it is the start of the
+  life, an adaptive controller's transient included); a later one is skipped (for another
+  ``audit_every``) while the actor's ratio is ``AUDIT_BAND`` below the baseline.
 - **Actor window** R_a: the last ``window`` steps with the actor acting. Either window starts
   ``settle`` steps after a change between the two, so neither charges the other's transient.
-- **Trip** when R_a > R_c (1 + ``margin``) + ``margin_abs``: the versions up to the one in force
-  are condemned and the actor is held off for ``hold`` steps (doubled on each trip in a row, at
-  most ``MAX_BACKOFF`` times) and until a newer version is installed. Each trip is recorded.
+- **Trip** (fast tier) when R_a > R_c (1 + ``margin``) + ``margin_abs``, or (no-regression
+  tier) when the ratio over the last ``regress_window`` steps under the actor, or over all n of
+  them while fewer (from a quarter of the window on), exceeds R_c (1 + ``regress_margin``
+  sqrt(regress_window / n)): the margin of a mean over n steps, as its noise scales. Either
+  way the versions up to the one in force are condemned and the actor is held off for
+  ``hold`` steps (doubled on each trip in a row, at most ``MAX_BACKOFF`` times; the streak ends
+  once the actor has run 2 ``regress_window`` steps, at least ``hold``, without a trip) and
+  until a newer version is installed. Each trip is recorded with its tier.
 - **Probe**: an actor window full before any baseline (weights from the first steps) holds the
   actor off until the baseline is armed, then judges that window: a trip, or the actor back.
 """
 
 from __future__ import annotations
 
+import math
+from array import array
+
 import numpy as np
 
-NONE, PROBE, TRIP, RELEASE = 0, 1, 2, 3  # what ``observe`` did
+NONE, PROBE, TRIP, RELEASE, AUDIT = 0, 1, 2, 3, 4  # what ``observe`` did
+FAST, REGRESS = 0, 1  # the tier of a trip
 BASE_MEMORY = 8  # the baseline forgets with a memory of this many windows of classical steps
 MAX_BACKOFF = 64  # the hold doubles with each trip in a row up to this factor
+AUDIT_BAND = 0.25  # no audit while the actor's ratio is this far below the baseline
 MAX_RECORDS = 32  # trips recorded (the first ones; all are counted)
-RECORD_FIELDS = ("version", "step", "ratio", "baseline", "threshold")
+RECORD_FIELDS = ("version", "step", "ratio", "baseline", "threshold", "tier")
+
+
+class _Ring:
+    """Running sums of cost and level over the last ``size`` steps (``array('d')``: C doubles,
+    cheaper per item than NumPy's, and no Python float is kept, so a step allocates nothing)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.cost = array("d", bytes(8 * size))
+        self.level = array("d", bytes(8 * size))
+        self._zeros = array("d", bytes(8 * size))
+        self.clear()
+
+    def clear(self) -> None:
+        self.cost[:] = self._zeros
+        self.level[:] = self._zeros
+        self.sum_cost = self.sum_level = 0.0
+        self.i = 0
+
+    def push(self, cost: float, level: float) -> None:
+        i = self.i
+        # running sums: rounding drift only (costs are bounded: angles within ±4π, node.py)
+        self.sum_cost += cost - self.cost[i]
+        self.sum_level += level - self.level[i]
+        self.cost[i] = cost
+        self.level[i] = level
+        self.i = i + 1 if i + 1 < self.size else 0
+
+    def ratio(self) -> float:
+        return self.sum_cost / self.sum_level if self.sum_level > 0.0 else 0.0
 
 
 class Guard:
-    """Per-step bookkeeping of the two windows and the hold; ``holding`` bars the actor."""
+    """Per-step bookkeeping of the windows, the baseline and the hold; ``holding`` bars the actor."""
 
-    def __init__(self, window: int, settle: int, margin: float, margin_abs: float,
-                 hold: int) -> None:
+    def __init__(self, window: int, settle: int, margin: float, margin_abs: float, hold: int,
+                 regress_window: int = 0, regress_margin: float = 0.0, audit_every: int = 0,
+                 audit_steps: int = 0) -> None:
         self.window, self.settle, self.hold = window, settle, hold
         self.margin, self.margin_abs = margin, margin_abs
+        self.regress_window, self.regress_margin = regress_window, regress_margin
+        self.audit_every, self.audit_steps = audit_every, audit_steps
         self.enabled = window > 0
-        self._cost = [0.0] * window  # the actor window's ring (lists: cheaper per item than arrays)
-        self._level = [0.0] * window
+        self._fast = _Ring(window)
+        self._slow = _Ring(regress_window) if regress_window > 0 else None
+        self._clean = max(hold, 2 * regress_window)  # actor steps without a trip: streak over
         self._decay = 1.0 - 1.0 / (BASE_MEMORY * max(window, 1))
         self.records = np.zeros((MAX_RECORDS, len(RECORD_FIELDS)))
         self.trips = 0
+        self.regressions = 0  # trips of the no-regression tier
         self.probes = 0
+        self.audits = 0
         self.held_steps = 0  # steps the guard kept the actor off
         self.condemned = 0  # versions up to this one may not act
         self.base_cost = self.base_level = 0.0
         self.base_steps = 0
         self.armed = False
         self.threshold = float("nan")  # R_c (1 + margin) + margin_abs, once armed
+        self._base_ratio = 0.0
         self.holding = False
         self.probing = False
-        self.streak = 0  # trips since an actor regime last ran ``hold`` steps clean
+        self.auditing = False
+        self.streak = 0  # trips since an actor regime last ran ``clean`` steps
         self._regime = False  # whether the actor acted on the step before
         self._settle = 0
         self._hold_left = 0
-        self._clear_window()
+        self._clear_windows()
 
     # -- what the node asks -----------------------------------------------------------------
     @property
@@ -75,21 +130,24 @@ class Guard:
         n = min(self.trips, MAX_RECORDS)
         return {"armed": self.armed, "baseline": self.baseline if self.armed else None,
                 "holding": self.holding, "condemned_through": self.condemned,
-                "trips": [dict(zip(RECORD_FIELDS, (int(r[0]), int(r[1]), *map(float, r[2:])),
-                                   strict=True)) for r in self.records[:n]]}
+                "trips_total": self.trips, "regressions": self.regressions,
+                "audits": self.audits, "held_steps": self.held_steps,
+                "trips": [dict(zip(RECORD_FIELDS, (int(r[0]), int(r[1]), *map(float, r[2:5]),
+                                                   int(r[5])), strict=True))
+                          for r in self.records[:n]]}
 
     # -- per step ---------------------------------------------------------------------------
     def observe(self, cost: float, level: float, in_force: bool, version: int, step: int) -> int:
         """Step ``step``'s cost and reference size; ``in_force``: the actor would act on the
         steps that led here were it not for the guard (weights installed, not forced classical);
-        ``version``: the weights in force. Returns NONE, PROBE, TRIP or RELEASE."""
+        ``version``: the weights in force. Returns NONE, PROBE, TRIP, RELEASE or AUDIT."""
         if not self.enabled:
             return NONE
         regime = in_force and not self.holding
         if regime != self._regime:
             self._regime, self._settle = regime, self.settle
             if regime:
-                self._clear_window()
+                self._clear_windows()
         if self.holding:
             self.held_steps += 1
             self._hold_left -= 1
@@ -101,8 +159,9 @@ class Guard:
             self._classical_step(cost, level)
             if self.probing and self.armed:
                 return self._end_probe(version, step)
-        if self.holding and self._hold_left <= 0 and version > self.condemned and not self.probing:
-            self.holding = False
+        if (self.holding and self._hold_left <= 0 and not self.probing
+                and (self.auditing or version > self.condemned)):
+            self.holding = self.auditing = False
             return RELEASE
         return NONE
 
@@ -112,18 +171,16 @@ class Guard:
         self.base_steps += 1
         if self.base_steps >= self.window:
             self.armed = True
-            self.threshold = self.baseline * (1.0 + self.margin) + self.margin_abs
+            self._base_ratio = self.baseline
+            self.threshold = self._base_ratio * (1.0 + self.margin) + self.margin_abs
 
     def _actor_step(self, cost: float, level: float, version: int, step: int) -> int:
-        i = self._i
-        self._sum_cost += cost - self._cost[i]
-        self._sum_level += level - self._level[i]
-        self._cost[i] = cost
-        self._level[i] = level
-        # running sums: rounding drift only (costs are bounded: angles within ±4π, node.py)
-        self._i = i + 1 if i + 1 < self.window else 0
+        fast, slow = self._fast, self._slow
+        fast.push(cost, level)
+        if slow is not None:
+            slow.push(cost, level)
         n = self._n = self._n + 1
-        if n == self.hold:
+        if n == self._clean:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
         if n < self.window:
             return NONE
@@ -131,32 +188,56 @@ class Guard:
             self.holding = self.probing = True
             self.probes += 1
             return PROBE
-        if self._sum_cost > self.threshold * self._sum_level:
-            return self._trip(version, step)
+        if fast.sum_cost > self.threshold * fast.sum_level:
+            return self._trip(version, step, FAST, fast.ratio(), self.threshold)
+        if slow is not None and 4 * n >= slow.size:
+            limit = self._base_ratio * (
+                1.0 + self.regress_margin * math.sqrt(slow.size / min(n, slow.size)))
+            if slow.sum_cost > limit * slow.sum_level:
+                self.regressions += 1
+                return self._trip(version, step, REGRESS, slow.ratio(), limit)
+        if self.audit_every and n >= self._audit_due:
+            return self._audit(n)
         return NONE
+
+    def _audit(self, n: int) -> int:
+        """Hold the actor off to measure the classical controller again, unless the actor is so
+        much better (by ``AUDIT_BAND``) that no fall of the baseline could make it a regression."""
+        ring = self._slow or self._fast
+        if self.audits and ring.sum_cost <= self._base_ratio * (1.0 - AUDIT_BAND) * ring.sum_level:
+            self._audit_due = n + self.audit_every
+            return NONE
+        if not self.audits:  # the baseline so far is the start of the life: measure it afresh
+            self.base_cost = self.base_level = 0.0
+        self.holding = self.auditing = True
+        self.audits += 1
+        self._hold_left = self.audit_steps + self.settle
+        return AUDIT
 
     def _end_probe(self, version: int, step: int) -> int:
         self.probing = False
-        if self._ratio() > self.threshold:
-            return self._trip(version, step)
+        if self._fast.ratio() > self.threshold:
+            return self._trip(version, step, FAST, self._fast.ratio(), self.threshold)
         self.holding = False
         return RELEASE
 
-    def _trip(self, version: int, step: int) -> int:
+    def _trip(self, version: int, step: int, tier: int, ratio: float, threshold: float) -> int:
         if self.trips < MAX_RECORDS:
-            self.records[self.trips] = (version, step, self._ratio(), self.baseline, self.threshold)
+            self.records[self.trips] = (version, step, ratio, self.baseline, threshold, tier)
         self.trips += 1
         self.condemned = max(self.condemned, version)
         self.streak += 1
         self.holding = True
+        self.auditing = False
         self._hold_left = self.hold * min(MAX_BACKOFF, 2 ** min(self.streak - 1, 30))
         return TRIP
 
-    def _ratio(self) -> float:
-        return self._sum_cost / self._sum_level if self._sum_level > 0.0 else 0.0
-
-    def _clear_window(self) -> None:
-        self._cost[:] = [0.0] * self.window
-        self._level[:] = [0.0] * self.window
-        self._sum_cost = self._sum_level = 0.0
-        self._i = self._n = 0
+    def _clear_windows(self) -> None:
+        self._fast.clear()
+        if self._slow is not None:
+            self._slow.clear()
+        self._n = 0
+        # the first audit once the window has filled: until then the baseline is the start of
+        # the life, before an adaptive controller has adapted
+        self._audit_due = self.audit_every if self.audits else min(
+            self.audit_every, max(self.window, self.regress_window))

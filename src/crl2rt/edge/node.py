@@ -7,9 +7,9 @@ actor_steps`` steps, the first are classical; the paper's 1:1 gives even k class
 actor). Safety: every action is clamped to [-1, 1]; an actor output that is not finite is
 replaced by the classical action for that step and counted (``fallbacks``), and so is the
 actor's turn while some wing's tracking error exceeds ``edge.shield_deg`` (``shielded``).
-In the classical slots the classical action is perturbed by u, drawn per wing uniformly in
-[-ε, ε] (ε_TICP, Eq. 55): a (1 + u) (``edge.ticp_mode: relative``) or a + u (``additive``).
-In the actor slots the actor's output
+In the classical slots, once weights are in force, the classical action is perturbed by u,
+drawn per wing uniformly in [-ε, ε] (ε_TICP, Eq. 55): a (1 + u) (``edge.ticp_mode:
+relative``) or a + u (``additive``). In the actor slots the actor's output
 is the action (``edge.actor_mode: direct``, Eq. 39), or is added to the controller's own
 action for that step (``residual``) or scales it (``gain``); the transition row then carries
 the action in the actor's terms (the deviation from the controller's action, or the gain).
@@ -20,7 +20,7 @@ refused. Over the wire the plant reports the action it applied over each step; w
 held an older one (a missed deadline), ``take_applied`` puts that one into the state history and
 the controller's model and gives the last row's action amended to it. The performance guard
 (edge/guard.py) sees every step's cost and holds the actor off, classical-only, when the
-weights do clearly worse than the classical controller alone (``guard_trips``, ``report()``).
+weights do worse than the classical controller alone (``guard_trips``, ``report()``).
 A sensor angle that is not finite or beyond ``MAX_ANGLE_RAD`` is replaced by the last good one.
 
 Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
@@ -44,7 +44,7 @@ from crl2rt.control.cost import damage_limit_rad, is_damage
 from crl2rt.control.cpg import CPG
 from crl2rt.control.state import StateBuilder
 from crl2rt.edge.applied import AS_CHOSEN, INVALID, MAX_AMEND_GAP, amend_applied
-from crl2rt.edge.guard import PROBE, TRIP, Guard
+from crl2rt.edge.guard import AUDIT, PROBE, TRIP, Guard
 from crl2rt.edge.telemetry import StageTelemetry
 from crl2rt.errors import ConfigError, WeightBlobError
 from crl2rt.protocol import rows as tr
@@ -122,8 +122,10 @@ class EdgeCounters:
     rejected_blobs: int = 0
     unapplied: int = 0  # steps whose action the plant did not apply (it held an older one)
     bad_applied: int = 0  # applied actions reported that were no valid action (ignored)
-    guard_trips: int = 0  # weights the performance guard found clearly worse than classical
+    guard_trips: int = 0  # weights the performance guard found worse than classical (both tiers)
+    guard_regressions: int = 0  # of those, trips of the no-regression tier
     guard_probes: int = 0  # actor held off to measure the classical baseline first
+    guard_audits: int = 0  # actor held off to measure the classical baseline again
 
 
 class EdgeNode:
@@ -200,7 +202,8 @@ class EdgeNode:
     def _make_guard(self) -> Guard:
         e = self.cfg.edge
         return Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin,
-                     e.guard_margin_abs, e.guard_hold_steps)
+                     e.guard_margin_abs, e.guard_hold_steps, e.guard_regress_window_steps,
+                     e.guard_regress_margin, e.guard_audit_every_steps, e.guard_audit_steps)
 
     def warm_up(self) -> None:
         """Run every per-step path once (compiling the numba kernels), then start afresh.
@@ -351,8 +354,11 @@ class EdgeNode:
             event = guard.observe(cost, level, in_force, self.version, step_index)
             if event == TRIP:
                 c.guard_trips += 1
+                c.guard_regressions = guard.regressions
             elif event == PROBE:
                 c.guard_probes += 1
+            elif event == AUDIT:
+                c.guard_audits += 1
         t2 = timer() if timer else 0
 
         self.states.push(phi, self._last_action)
@@ -396,9 +402,10 @@ class EdgeNode:
             t4 = timer() if timer else 0
             if installing:
                 self._record(self._stage["weight_install"], t4 - t3)
-            self._classical(step_index, ref, phi, action,
-                            perturb=not (self.forced_classical or guard.holding))
-            source = tr.SOURCE_CLASSICAL
+            # ε_TICP only with weights in force: without, this is the classical controller alone
+            alone = self.forced_classical or guard.holding or self.active is None
+            self._classical(step_index, ref, phi, action, perturb=not alone)
+            source = tr.SOURCE_ALONE if alone else tr.SOURCE_CLASSICAL
             c.classical += 1
             t5 = timer() if timer else 0
             self._record(self._stage["classical"], t5 - t4)

@@ -107,6 +107,7 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
     started = time.perf_counter()
     cfg = cell.config()
     branches: dict[str, int] = {}
+    guard: dict[str, Any] = {}
     exponent = None
     if cell.mode == "rl":
         from crl2rt.experiment.sb3 import run_sb3
@@ -125,6 +126,7 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
         costs, damage, updates = log.costs, log.damage_events, log.updates
         branches = log.learner.get("branches", {})
         exponent = log.learner.get("level_exponent")
+        guard = log.edge["guard"]
     row = {"cell": cell.name, "condition": cell.condition, "controller": cell.agent,
            "mode": cell.mode, "seed": cell.seed, "steps": len(costs),
            "cost_last_quarter": float(np.mean(costs[-max(1, len(costs) // 4) :])),
@@ -133,6 +135,9 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
     if branches:  # results.json only: how often each composer branch was taken, the level's p
         row["composer_branches"] = dict(sorted(branches.items()))
         row["level_exponent"] = exponent
+    if cell.mode == "crl2rt":  # how often the guard fell back to the classical controller alone
+        row["guard"] = {"trips": guard["trips_total"], "regressions": guard["regressions"],
+                        "audits": guard["audits"], "held_fraction": guard["held_steps"] / len(costs)}
     return row, _curve(np.asarray(costs))
 
 

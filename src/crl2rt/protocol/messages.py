@@ -112,7 +112,7 @@ def decode_action(payload) -> tuple[int, int, int, int, int, tuple[float, float,
     step, version, mode, source, flags, a0, a1, a2, a3 = ACTION.unpack_from(payload)
     _check_step(step, "ACTION")
     _check_version(version, "ACTION")
-    if mode >= len(MODES) or source > 2 or flags & ~ACTION_RESET:
+    if mode >= len(MODES) or source >= len(tr.SOURCE_NAMES) or flags & ~ACTION_RESET:
         raise ProtocolError("decode", f"ACTION mode {mode} / source {source} / flags {flags}")
     for a in (a0, a1, a2, a3):
         if not -1.0 <= a <= 1.0:  # also refuses NaN
@@ -143,7 +143,7 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
     if not (np.isfinite(rows["cost"]).all() and np.isfinite(rows["state"]).all()
             and np.isfinite(rows["action"]).all()):
         raise ProtocolError("decode", "TRANSITIONS carry non-finite values")
-    if (rows["source"] > 2).any() or (rows["damage"] > 1).any():
+    if (rows["source"] >= len(tr.SOURCE_NAMES)).any() or (rows["damage"] > 1).any():
         raise ProtocolError("decode", "TRANSITIONS source/damage out of range")
     if count:
         _check_step(int(rows["step"].max()), "TRANSITIONS")
