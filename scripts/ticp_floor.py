@@ -1,9 +1,10 @@
 """What ε_TICP and a zero actor cost the classical controller alone (docs/learning.md tables).
 
-Per condition and controller: the controller on every step with its action perturbed by
-ε_TICP (the node in waiting mode: no weights, every step classical and perturbed), for each ε
-and form; then the PID on the even steps with a zero actor on the odd ones (direct mode, no
-ε), and the spread of the PID's own actions. Cost: mean over the second half of the run.
+Per condition and controller: the controller with its action perturbed by ε_TICP on every
+step but one in 1 001 (a zero residual actor in force, 1 000 classical slots a cycle: ε_TICP
+needs weights in force), for each ε and form; then the PID on the even steps with a zero actor
+on the odd ones (direct mode, no ε), and the spread of the PID's own actions. The guard off
+throughout. Cost: mean over the second half of the run.
 
     .venv/bin/python scripts/ticp_floor.py [--steps 8000]
 """
@@ -47,13 +48,15 @@ def main() -> None:
             for ctl in ("pid", "mrac"):
                 cells = []
                 for eps in (0.0, 0.05, 0.1, 0.3):
-                    cfg = load_config(condition=cond, overrides={"edge.ticp": eps,
-                                                                 "edge.ticp_mode": mode})
-                    cells.append(f"ε={eps}: {run(cfg, ctl, steps)[0]:.4f}")
+                    cfg = load_config(condition=cond, overrides={
+                        "edge.ticp": eps, "edge.ticp_mode": mode, "edge.classical_steps": 1000,
+                        "edge.guard_window_steps": 0})
+                    cells.append(f"ε={eps}: {run(cfg, ctl, steps, zero_actor=True)[0]:.4f}")
                 print(f"{mode:8s} {cond} {ctl:4s} " + "  ".join(cells), flush=True)
     for cond in ("load1-20hz", "load1-60hz"):
         cfg = load_config(condition=cond, overrides={"edge.ticp": 0.0, "edge.actor_mode": "direct",
-                                                     "edge.shield_deg": 0.0})
+                                                     "edge.shield_deg": 0.0,
+                                                     "edge.guard_window_steps": 0})
         cost, actions = run(cfg, "pid", steps, zero_actor=True)
         print(f"{cond} PID on even steps, zero actor on odd: {cost:.4f}; "
               f"PID action std {actions[::2].std():.3f}")

@@ -73,10 +73,13 @@ def test_a_composer_change_reruns_crl2rt_cells_and_keeps_the_controller_alone(tm
 @pytest.mark.slow
 def test_crl2rt_and_rl_cells_learn_and_count_updates():
     pytest.importorskip("torch")
-    row, _ = run_cell(Cell("load1-60hz", "pid", "crl2rt", 0, 600, (("composer.segment_steps", 200),)))
-    assert row["updates"] > 500
+    row, _ = run_cell(Cell("load1-60hz", "pid", "crl2rt", 0, 800, (("composer.segment_steps", 200),)))
+    assert row["updates"] > 700
     branches = row["composer_branches"]  # every segment end or abort, counted once
-    assert branches["first"] == 1 and sum(branches.values()) >= 600 // 200
+    # segments are made of rows under the actor: not the ~60 before the first weights nor the
+    # guard's probe of them (a window and its settle, 250 steps)
+    assert row["guard"]["trips"] == 0 and 0.0 < row["guard"]["held_fraction"] < 0.5
+    assert branches["first"] == 1 and sum(branches.values()) >= (800 - 60 - 250) // 200
     assert row["level_exponent"] == 1.0  # 600 steps: the fit needs two groups of 8 holds
     pytest.importorskip("stable_baselines3")
     row, _ = run_cell(Cell("load1-60hz", "td3", "rl", 0, 600))
