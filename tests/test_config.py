@@ -64,6 +64,14 @@ def test_non_positive_definite_mass_matrix_is_refused():
         load_config(overrides={"plant.inertia.J_WYZ": 1e-6})
 
 
+def test_guard_audits_too_short_or_too_frequent_are_refused():
+    with pytest.raises(ConfigError, match=r"edge\.guard_audit_steps.*100.*>= guard_window_steps"):
+        load_config(overrides={"edge.guard_audit_steps": 100})
+    with pytest.raises(ConfigError, match=r"edge\.guard_audit_every_steps.*3000.*4000"):
+        load_config(overrides={"edge.guard_audit_every_steps": 3000})
+    load_config(overrides={"edge.guard_audit_every_steps": 0, "edge.guard_audit_steps": 0})
+
+
 def test_bool_is_not_accepted_as_number():
     with pytest.raises(ConfigError, match="expected a number"):
         load_config(overrides={"plant.motor.const_motor": True})

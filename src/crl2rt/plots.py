@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from crl2rt.protocol import rows as tr
+
 
 def plot_baselines(results, path: str | Path) -> Path:
     """Grouped bars: our last-quarter cost beside the paper's, per condition and controller."""
@@ -61,7 +63,9 @@ def cost_figure(cost, source, version, title: str = "", baseline=None) -> Figure
         ax.plot(np.arange(window - 1, len(baseline)), _rolling(baseline, window), color="0.5",
                 label=f"classical alone (rolling mean of {window})")
         drawn.append("classical alone")
-    for i, (name, color) in enumerate((("classical", "tab:blue"), ("actor", "tab:orange"))):
+    for i, name, color in ((tr.SOURCE_CLASSICAL, "classical", "tab:blue"),
+                           (tr.SOURCE_ACTOR, "actor", "tab:orange"),
+                           (tr.SOURCE_ALONE, "controller alone", "tab:green")):
         sel = source == i
         if sel.sum() >= window:
             ax.plot(k[sel][window - 1 :], _rolling(cost[sel], window), color=color,

@@ -142,6 +142,20 @@ def test_audits_measure_the_classical_controller_again_and_give_the_actor_back()
     assert events[-1] == AUDIT and g.audits == 2  # then every EVERY steps under the actor
 
 
+def test_with_both_tiers_the_streak_ends_after_twice_the_window_clean():
+    g = _two_tier()
+    _feed(g, 100, 0.36, in_force=False)
+    _feed(g, SETTLE + SLOW, 0.36, in_force=True)  # the first audit
+    _feed(g, SETTLE + AUDIT_STEPS, 0.36, in_force=True)
+    _feed(g, SETTLE + W + HOLD, 0.9, in_force=True, version=2)  # a trip, held past its hold
+    assert _feed(g, 1, 0.36, in_force=True, version=3) == [RELEASE]  # a newer version acts
+    assert g.trips == 1 and g.streak == 1 and not g.holding
+    _feed(g, SETTLE + 2 * SLOW - 1, 0.36, in_force=True, version=3)
+    assert g.streak == 1
+    _feed(g, 1, 0.36, in_force=True, version=3)
+    assert g.streak == 0 and g.trips == 1  # a clean run of 2 SLOW steps ends the streak
+
+
 def test_no_audit_while_the_actor_is_far_better_than_the_baseline():
     g = _two_tier()
     _feed(g, 100, 0.36, in_force=False)

@@ -270,6 +270,17 @@ class EdgeConfig:
     guard_audit_every_steps: int = param(lo=0, hi=10**9, source="assumed", unit="steps")
     guard_audit_steps: int = param(lo=0, hi=1_000_000, source="assumed", unit="steps")
 
+    def __post_init__(self) -> None:
+        if self.guard_audit_every_steps and self.guard_audit_steps < self.guard_window_steps:
+            raise ConfigError("edge.guard_audit_steps", self.guard_audit_steps,
+                              f"must be >= guard_window_steps ({self.guard_window_steps}): an "
+                              "audit replaces the baseline, which needs a window of steps")
+        clean = 2 * self.guard_regress_window_steps
+        if self.guard_audit_every_steps and self.guard_audit_every_steps < clean:
+            raise ConfigError("edge.guard_audit_every_steps", self.guard_audit_every_steps,
+                              f"must be 0 or >= 2 guard_regress_window_steps ({clean}): the "
+                              "guard's back-off ends only after that many actor steps in a row")
+
 
 # ---------------------------------------------------------------------------------------------
 # The cloud: learner, composer, and its update and publish cadence (roles/cloud.py)

@@ -97,7 +97,7 @@ class Guard:
         self.enabled = window > 0
         self._fast = _Ring(window)
         self._slow = _Ring(regress_window) if regress_window > 0 else None
-        self._clean = max(hold, 2 * regress_window)  # actor steps without a trip: streak over
+        self._clean_steps = max(hold, 2 * regress_window)  # actor steps without a trip: streak over
         self._decay = 1.0 - 1.0 / (BASE_MEMORY * max(window, 1))
         self.records = np.zeros((MAX_RECORDS, len(RECORD_FIELDS)))
         self.trips = 0
@@ -159,8 +159,7 @@ class Guard:
             self._classical_step(cost, level)
             if self.probing and self.armed:
                 return self._end_probe(version, step)
-        if (self.holding and self._hold_left <= 0 and not self.probing
-                and (self.auditing or version > self.condemned)):
+        if self.holding and self._hold_left <= 0 and not self.probing and version > self.condemned:
             self.holding = self.auditing = False
             return RELEASE
         return NONE
@@ -180,7 +179,7 @@ class Guard:
         if slow is not None:
             slow.push(cost, level)
         n = self._n = self._n + 1
-        if n == self._clean:
+        if n == self._clean_steps:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
         if n < self.window:
             return NONE
@@ -201,8 +200,10 @@ class Guard:
         return NONE
 
     def _audit(self, n: int) -> int:
-        """Hold the actor off to measure the classical controller again, unless the actor is so
-        much better (by ``AUDIT_BAND``) that no fall of the baseline could make it a regression."""
+        """Hold the actor off to measure the classical controller again, unless the actor is
+        ``AUDIT_BAND`` better than the baseline: a fall of the classical controller's cost that
+        large is not expected of an adaptive controller once it has adapted (an assumption; the
+        controllers' own R varies by more than that from one amplitude hold to the next)."""
         ring = self._slow or self._fast
         if self.audits and ring.sum_cost <= self._base_ratio * (1.0 - AUDIT_BAND) * ring.sum_level:
             self._audit_due = n + self.audit_every

@@ -30,6 +30,7 @@ import numpy as np
 from crl2rt.config.record import run_record, write_config
 from crl2rt.errors import Crl2rtError
 from crl2rt.ops import scheduling
+from crl2rt.protocol import rows as tr
 
 LINKS = (("plant", "edge"), ("edge", "plant"), ("edge", "cloud"), ("cloud", "edge"))
 
@@ -215,7 +216,7 @@ def build_report(run_dir: Path) -> dict[str, Any]:
         "final_weight_version": edge["weight_version"],
         "cost_last_quarter": float(q.mean()) if n else None,
         "cost_by_source": {name: float(cost[source == i].mean()) if np.any(source == i) else None
-                           for i, name in enumerate(("classical", "actor", "fallback"))},
+                           for i, name in enumerate(tr.SOURCE_NAMES)},
         "damage_events": edge["counters"]["damage"],
         "updates": reports["cloud"]["updates"], "dropped_updates": reports["cloud"]["dropped_updates"],
         "updates_per_step": reports["cloud"]["updates"] / max(1, reports["plant"]["steps"]),

@@ -58,6 +58,7 @@ from crl2rt.ops.hostile import (
     weight_probes,
 )
 from crl2rt.protocol import chunks, handshake, messages, wire
+from crl2rt.protocol import rows as tr
 from crl2rt.protocol.udp import UdpEndpoint
 from crl2rt.protocol.wire import MsgType
 from crl2rt.roles.links import Links
@@ -424,7 +425,8 @@ class EdgeFromCloud(LinkFuzz):
         r = answer_rows(self.hostile, msg_type, payload, self.cfg, self.version)
         if r is not None and len(r):
             self.ack_step = int(r["step"][-1])
-            self.turns.update(r["version"][r["source"] != 0].tolist())
+            acted = np.isin(r["source"], (tr.SOURCE_ACTOR, tr.SOURCE_FALLBACK))  # the actor's turns
+            self.turns.update(r["version"][acted].tolist())
 
     def valid(self, rng):
         kind = int(rng.integers(0, 3))
