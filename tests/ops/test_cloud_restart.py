@@ -74,7 +74,9 @@ def test_killed_cloud_falls_back_then_resumes_from_its_checkpoint(tmp_path):
         sel.unregister(cloud.proc.stdout)
         roles.remove(cloud)
         cloud = start("cloud", [*cloud_args, "--resume", str(ckpt)])
-        _pump_until(sel, lambda: (edge.status.get("mode") == "interleaved"
+        # heard again, and a newer version installed; the mode may still be classical-only for a
+        # while when the guard holds the actor off (a trip or an audit: edge/guard.py)
+        _pump_until(sel, lambda: (edge.status.get("cloud_silent") is False
                                   and edge.status.get("weight_version", 0) > version_before),
                     "new weights from the restarted cloud", 60)
         plant.proc.wait(60)
