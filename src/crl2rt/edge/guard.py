@@ -113,7 +113,6 @@ class Guard:
         self._base_ratio = 0.0
         self.holding = False
         self.probing = False
-        self.auditing = False
         self.streak = 0  # trips since an actor regime last ran ``clean`` steps
         self._regime = False  # whether the actor acted on the step before
         self._settle = 0
@@ -160,7 +159,7 @@ class Guard:
             if self.probing and self.armed:
                 return self._end_probe(version, step)
         if self.holding and self._hold_left <= 0 and not self.probing and version > self.condemned:
-            self.holding = self.auditing = False
+            self.holding = False
             return RELEASE
         return NONE
 
@@ -190,8 +189,8 @@ class Guard:
         if fast.sum_cost > self.threshold * fast.sum_level:
             return self._trip(version, step, FAST, fast.ratio(), self.threshold)
         if slow is not None and 4 * n >= slow.size:
-            limit = self._base_ratio * (
-                1.0 + self.regress_margin * math.sqrt(slow.size / min(n, slow.size)))
+            widen = 1.0 if n >= slow.size else math.sqrt(slow.size / n)  # the full window: 1
+            limit = self._base_ratio * (1.0 + self.regress_margin * widen)
             if slow.sum_cost > limit * slow.sum_level:
                 self.regressions += 1
                 return self._trip(version, step, REGRESS, slow.ratio(), limit)
@@ -210,7 +209,7 @@ class Guard:
             return NONE
         if not self.audits:  # the baseline so far is the start of the life: measure it afresh
             self.base_cost = self.base_level = 0.0
-        self.holding = self.auditing = True
+        self.holding = True
         self.audits += 1
         self._hold_left = self.audit_steps + self.settle
         return AUDIT
@@ -229,7 +228,6 @@ class Guard:
         self.condemned = max(self.condemned, version)
         self.streak += 1
         self.holding = True
-        self.auditing = False
         self._hold_left = self.hold * min(MAX_BACKOFF, 2 ** min(self.streak - 1, 30))
         return TRIP
 
