@@ -24,31 +24,34 @@ from crl2rt.plant.simulator import Plant
 from crl2rt.protocol.rows import COST
 
 
-def alone(controller: str, condition: str, seed: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """The controller alone: each step's cost and the reference's level λ Σ|r|."""
+def alone(controller: str, condition: str, seed: int, steps: int) -> tuple[np.ndarray, ...]:
+    """The controller alone: each step's cost, the reference's level λ Σ|r| and its hold's
+    amplitude draw."""
     cfg = load_config(condition=condition).for_controller(controller).replace(seed=seed)
     plant, node = Plant(cfg), EdgeNode(cfg, controller=controller, classical_only=True)
-    costs, levels = np.empty(steps), np.empty(steps)
+    costs, levels, keys = np.empty(steps), np.empty(steps), np.empty(steps, dtype=int)
     phi = plant.reset()
     node.reset(phi)
     for k in range(steps):
         levels[k] = cfg.task.cost_scale * np.abs(node.cpg.current).sum()
+        keys[k] = node.cpg.hold_draw
         action = node.step(k, phi, 0.0)
         costs[k] = node.transition[COST]
         phi = advance(plant, node, action, k)
-    return costs, levels
+    return costs, levels, keys
 
 
-def replay(costs, levels, setting: tuple[float, ...]) -> Guard:
+def replay(costs, levels, keys, setting: tuple[float, ...]) -> Guard:
     """The guard of the shipped config with this no-regression setting, fed the costs with the
     actor in force from step 300 on (a trip: the next version)."""
     e = load_config().edge
     window, margin, every, audit = setting
     g = Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin, e.guard_margin_abs,
-              e.guard_hold_steps, int(window), margin, int(every), int(audit))
+              e.guard_hold_steps, int(window), margin, int(every), int(audit),
+              keys=int(keys.max()) + 1)
     version = 1
-    for k, (c, lv) in enumerate(zip(costs, levels, strict=True)):
-        if g.observe(c, lv, k >= 300, version, k) == TRIP:
+    for k, (c, lv, key) in enumerate(zip(costs, levels, keys, strict=True)):
+        if g.observe(c, lv, k >= 300, version, k, int(key)) == TRIP:
             version += 1
     return g
 
@@ -61,7 +64,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.blocks:
         controller, condition, seed = args.blocks
-        costs, levels = alone(controller, condition, int(seed), args.steps)
+        costs, levels, _ = alone(controller, condition, int(seed), args.steps)
         r = costs.reshape(-1, 250).sum(1) / levels.reshape(-1, 250).sum(1)
         print(np.round(r / np.median(r), 2).tolist())
         return
@@ -70,8 +73,8 @@ def main() -> None:
     for text in args.settings:
         setting = tuple(map(float, text.split(":")))
         trips, held = {}, {}
-        for (controller, *_), (costs, levels) in lives.items():
-            g = replay(costs, levels, setting)
+        for (controller, *_), life in lives.items():
+            g = replay(*life, setting)
             trips[controller] = trips.get(controller, 0) + g.regressions
             held[controller] = held.get(controller, 0) + g.held_steps / args.steps / 12
         print(f"{text}: false trips per 12 lives {trips}, held "

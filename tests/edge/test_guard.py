@@ -20,8 +20,9 @@ def _guard() -> Guard:
     return Guard(W, SETTLE, margin=0.25, margin_abs=0.02, hold=HOLD)
 
 
-def _feed(g: Guard, n: int, ratio: float, in_force: bool, version: int = 1, start: int = 0) -> list[int]:
-    return [g.observe(ratio, 1.0, in_force, version, start + k) for k in range(n)]
+def _feed(g: Guard, n: int, ratio: float, in_force: bool, version: int = 1, start: int = 0,
+          key: int = 0) -> list[int]:
+    return [g.observe(ratio, 1.0, in_force, version, start + k, key) for k in range(n)]
 
 
 def test_a_window_clearly_worse_than_classical_trips_after_settle_plus_window():
@@ -111,7 +112,8 @@ def test_a_regime_slightly_worse_trips_the_no_regression_tier_not_the_fast_one()
     # 7 % worse: over the margin 0.05 sqrt(SLOW / n) once n > 51; under the fast tier's 25 %
     assert events.index(TRIP) == SETTLE + 52 - 1 and g.regressions == 1 and g.condemned == 2
     (record,) = g.report()["trips"]
-    assert record["tier"] == REGRESS and record["ratio"] == pytest.approx(0.36 * 1.07)
+    # the tier's ratio is to the classical controller's cost at the same amplitude
+    assert record["tier"] == REGRESS and record["ratio"] == pytest.approx(1.07)
 
 
 def test_a_regime_inside_the_no_regression_margin_never_trips():
@@ -165,6 +167,41 @@ def test_no_audit_while_the_actor_is_far_better_than_the_baseline():
     assert AUDIT not in events and g.audits == 1 and not g.holding
 
 
+def _two_amplitudes(keys: int = 2) -> Guard:
+    """The classical controller measured at two amplitudes: 0.30 a step at key 0, 0.36 at key 1
+    (the fast tier, on the mean of both, lets either pass)."""
+    g = Guard(W, SETTLE, margin=0.25, margin_abs=0.02, hold=HOLD, regress_window=SLOW,
+              regress_margin=0.05, audit_every=10 * EVERY, audit_steps=AUDIT_STEPS, keys=keys)
+    _feed(g, 100, 0.30, in_force=False, key=0)
+    _feed(g, 100, 0.36, in_force=False, key=1, start=100)
+    return g
+
+
+def test_the_no_regression_tier_compares_steps_of_the_same_amplitude():
+    g = _two_amplitudes()
+    # 10 % worse at the cheap amplitude, still cheaper than the mean of both: the tier sees it
+    events = _feed(g, 200, 0.33, in_force=True, version=2, start=200, key=0)
+    assert TRIP in events and g.regressions == 1 and g.report()["trips"][0]["tier"] == REGRESS
+
+
+def test_costs_that_follow_the_amplitude_as_the_classical_ones_do_never_trip():
+    g = _two_amplitudes()
+    events = []
+    for hold in range(40):  # alternating amplitudes, the actor as good as the controller at each
+        key = hold % 2
+        events += _feed(g, 50, (0.30, 0.36)[key], in_force=True, start=200 + 50 * hold, key=key)
+    assert TRIP not in events and g.trips == 0 and g.audits >= 1  # the first audit always runs
+
+
+def test_an_amplitude_never_measured_is_audited_after_a_quarter_window_at_it():
+    g = _two_amplitudes(keys=3)  # key 2 not measured
+    events = _feed(g, SETTLE + SLOW // 4, 0.36, in_force=True, start=200, key=2)
+    assert events[-1] == AUDIT and g.audits == 1 and g.trips == 0
+    _feed(g, SETTLE + AUDIT_STEPS, 0.30, in_force=True, start=400, key=2)  # measured there now
+    assert not g.holding
+    assert TRIP in _feed(g, SLOW, 0.36, in_force=True, version=2, start=500, key=2)  # judged
+
+
 # -- a real plant and a real EdgeNode -----------------------------------------------------------
 def _blob(shape, kind) -> bytes:
     """Every weight and bias +5, -5, ±9 alternating, or 0 (a zero residual)."""
@@ -209,6 +246,28 @@ def test_saturating_weights_go_classical_within_500_steps(cfg, kind):
     assert node.counters.actor == acted and node.transition[tr.SOURCE] == tr.SOURCE_ALONE
 
 
+def test_a_trip_gives_the_controller_back_what_it_had_adapted_alone(cfg):
+    """MRAC's plant model, bent by condemned weights, is restored to what it was when they began."""
+    node, plant, phi = _node_and_plant(cfg.replace(**{"edge.controller": "mrac"}))
+    mrac = node.controller
+    phi = _loop(node, plant, 0, 600, phi)
+    node.offer_weights(_blob(node.shape, 5.0), 1)
+    k = 600
+    while node.counters.actor == 0:  # the install, then the actor's first slot
+        before = mrac.theta.copy()
+        phi = _loop(node, plant, k, 1, phi)
+        k += 1
+    at_start = mrac.theta.copy()  # within a step or two of what was saved
+    while not node.counters.guard_trips:
+        bent = mrac.theta.copy()
+        phi = _loop(node, plant, k, 1, phi)
+        k += 1
+    drift = np.abs(bent - at_start).max()
+    assert drift > 1e-3 and not np.allclose(before, at_start)
+    # back within the few RLS updates about the save and the restore
+    assert np.abs(mrac.theta - at_start).max() < 0.05 * drift
+
+
 def test_each_saturating_version_trips_and_a_zero_correction_one_brings_the_actor_back(cfg):
     node, plant, phi = _node_and_plant(cfg.replace(**{"edge.guard_hold_steps": 200}), seed=1)
     k = 600
@@ -233,23 +292,26 @@ def test_a_zero_correction_actor_never_trips(cfg):
     node.offer_weights(_blob(node.shape, 0.0), 1)  # from the first step: probed first
     _loop(node, plant, 0, 4000, phi)
     assert node.counters.guard_trips == 0 and node.counters.guard_probes == 1
-    # the first audit (1 000 steps alone) once the no-regression window has filled
-    assert node.counters.guard_audits == 1 and node.guard.held_steps < 1400
-    assert node.mode == "interleaved" and node.counters.actor > 1300
+    # audits of 1 000 steps alone: the first once the no-regression window has filled, then one
+    # at an amplitude of the reference's not yet measured
+    assert node.counters.guard_audits == 2 and node.guard.held_steps < 2 * 1050 + 400
+    assert node.mode == "interleaved" and node.counters.actor > 800
 
 
 def test_the_classical_controllers_own_costs_never_trip(cfg):
     """PID's own 5000 steps (2.5 s, five amplitude draws) judged as if an actor had run them."""
     node, plant, phi = _node_and_plant(cfg.replace(**{"edge.actor_steps": 0}), seed=3)
-    costs, levels = np.empty(5000), np.empty(5000)
+    costs, levels, keys = np.empty(5000), np.empty(5000), np.empty(5000, dtype=int)
     for k in range(5000):
         levels[k] = cfg.task.cost_scale * np.abs(node.cpg.current).sum()
+        keys[k] = node.cpg.hold_draw
         phi = _loop(node, plant, k, 1, phi)
         costs[k] = node.transition[tr.COST]
     e = cfg.edge
     g = Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin, e.guard_margin_abs,
               e.guard_hold_steps, e.guard_regress_window_steps, e.guard_regress_margin,
-              e.guard_audit_every_steps, e.guard_audit_steps)
-    events = [g.observe(c, lv, k >= 300, 1, k) for k, (c, lv) in
-              enumerate(zip(costs, levels, strict=True))]
-    assert g.armed and TRIP not in events and PROBE not in events and g.audits == 1
+              e.guard_audit_every_steps, e.guard_audit_steps, keys=len(node.cpg.values))
+    events = [g.observe(c, lv, k >= 300, 1, k, key) for k, (c, lv, key) in
+              enumerate(zip(costs, levels, keys, strict=True))]
+    # audits: the first, and one at an amplitude not measured since it
+    assert g.armed and TRIP not in events and PROBE not in events and g.audits == 2

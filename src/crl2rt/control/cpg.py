@@ -3,8 +3,10 @@
 phi_exp,i(t) = A_i sin(2 pi f t + phase_i). Every ``amplitude_hold_s`` a new amplitude is drawn
 (with probability ``p_nominal`` the nominal 60 deg, else from {45, 47.5, ..., 75} deg weighted
 by a normal pdf around the nominal) and each wing adopts it at its next upward zero crossing,
-so the command stays continuous. The generator runs ``lookahead`` steps ahead so the state can
-carry future commands (Eq. 76); it is seeded, and sequential in the step index.
+so the command stays continuous. ``hold_draw`` names the current hold's draw by its index in
+``values``: the performance guard keeps the classical controller's cost per amplitude. The
+generator runs ``lookahead`` steps ahead so the state can carry future commands (Eq. 76); it
+is seeded, and sequential in the step index.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numba
 import numpy as np
 
 from crl2rt.config import Config
+from crl2rt.errors import ConfigError
 
 N_WINGS = 4
 
@@ -50,6 +53,10 @@ class CPG:
         self._amp = np.zeros(N_WINGS)
         self._pending = np.full(N_WINGS, np.nan)
         self._cycle_prev = np.zeros(N_WINGS)
+        self._draws = [0, 0]  # index in ``values`` of the draw of hold h, at h % 2
+        if self.lookahead >= self.hold_steps:
+            raise ConfigError("reference.amplitude_hold_s", cfg.reference.amplitude_hold_s,
+                              f"must be longer than the lookahead of {self.lookahead} steps")
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
@@ -57,7 +64,7 @@ class CPG:
         if seed is not None:
             self._seed = seed
         self.rng = np.random.default_rng(self._seed)
-        self._amp[:] = self._draw()
+        self._amp[:] = self._draw(0)
         self._pending[:] = np.nan
         self._cycle_prev[:] = self._phase_cycles - 1e-12
         self.step = 0
@@ -66,13 +73,15 @@ class CPG:
         for _ in range(self.lookahead + 1):
             self._generate_next()
 
-    def _draw(self) -> float:
-        return float(self.rng.choice(self.values, p=self.probs))
+    def _draw(self, hold: int) -> float:
+        index = int(self.rng.choice(len(self.values), p=self.probs))  # the same stream as values
+        self._draws[hold % 2] = index
+        return float(self.values[index])
 
     def _generate_next(self) -> None:
         n = self._generated + 1
         if n > 0 and n % self.hold_steps == 0:
-            self._pending[:] = self._draw()
+            self._pending[:] = self._draw(n // self.hold_steps)
         _generate(n, self.freq * self.dt, self._phase_cycles, self._cycle_prev, self._pending,
                   self._amp, self._ring, n % (self.lookahead + 1), self.lookahead + 1)
         self._generated = n
@@ -97,6 +106,12 @@ class CPG:
     def next(self) -> np.ndarray:
         """phi_exp at the next step (rad, a view)."""
         return self._ring[self._head + 1]
+
+    @property
+    def hold_draw(self) -> int:
+        """The index in ``values`` of the amplitude drawn for the current step's hold (the wings
+        adopt it at their next upward zero crossings, within a flap cycle of the hold's start)."""
+        return self._draws[(self.step // self.hold_steps) % 2]
 
     @property
     def amplitudes(self) -> np.ndarray:

@@ -5,35 +5,45 @@ controller; the guard measures what the plant does under the actor against what 
 the classical controller alone, and bars the actor (guard-held classical-only: no actor, no
 ε_TICP) when the actor does clearly worse (the fast tier) or, over a longer window, any worse
 (the no-regression tier; docs/learning.md states what it promises). Sans-IO: the node calls
-``observe`` once per fresh step with that step's cost (Eq. 17, measured before the action) and
-the reference's own size; no clock, no torch.
+``observe`` once per fresh step with that step's cost (Eq. 17, measured before the action),
+the reference's own size and the index of the amplitude drawn for the step's hold; no clock,
+no torch.
 
-The statistic is the relative tracking error of a window, R = Σ c_k / Σ ℓ_k over its steps,
-with ℓ_k = λ Σ_i |r_k,i| the cost of not moving at all. It uses every step of the window,
-both slots: the plant low-passes the actions (one flap cycle is 33 steps at 60 Hz), so the
-cost at step k reflects tens of actions before it, of both sources, and costs on actor slots
-and classical slots under the same weights do not differ (measured: docs/reliability.md).
-Dividing by ℓ removes the reference's amplitude draws: PID's 200-step R stays within
-0.33-0.38 at load1-60hz while its mean cost moves 0.11-0.19.
+Both tiers use every step of a window, both slots: the plant low-passes the actions (one flap
+cycle is 33 steps at 60 Hz), so the cost at step k reflects tens of actions before it, of both
+sources, and costs on actor slots and classical slots under the same weights do not differ
+(measured: docs/reliability.md).
 
-- **Baseline** R_c: the same ratio over the classical controller alone (steps before the first
-  weights, while classical-only), exponentially weighted over ``BASE_MEMORY`` windows. Armed
-  once it holds ``window`` steps. An **audit** refreshes it: after ``audit_every`` steps under
-  the actor without a break, the actor is held off for ``audit_steps`` (plus ``settle``), so
-  that an adaptive controller's improvement over the life moves the baseline with it. The first
-  comes once the window has filled and replaces the baseline (until then it is the start of the
-  life, an adaptive controller's transient included); a later one is skipped (for another
-  ``audit_every``) while the actor's ratio is ``AUDIT_BAND`` below the baseline.
-- **Actor window** R_a: the last ``window`` steps with the actor acting. Either window starts
-  ``settle`` steps after a change between the two, so neither charges the other's transient.
-- **Trip** (fast tier) when R_a > R_c (1 + ``margin``) + ``margin_abs``, or (no-regression
-  tier) when the ratio over the last ``regress_window`` steps under the actor, or over all n of
-  them while fewer (from a quarter of the window on), exceeds R_c (1 + ``regress_margin``
-  sqrt(regress_window / n)): the margin of a mean over n steps, as its noise scales. Either
-  way the versions up to the one in force are condemned and the actor is held off for
-  ``hold`` steps (doubled on each trip in a row, at most ``MAX_BACKOFF`` times; the streak ends
-  once the actor has run 2 ``regress_window`` steps, at least ``hold``, without a trip) and
-  until a newer version is installed. Each trip is recorded with its tier.
+- **Fast tier**: the relative tracking error R = Σ c_k / Σ ℓ_k of the last ``window`` steps
+  under the actor, ℓ_k = λ Σ_i |r_k,i| the cost of not moving at all, against the same ratio R_c
+  of the classical controller alone (exponentially weighted over ``BASE_MEMORY`` windows; armed
+  once it holds ``window`` steps). Trip when R > R_c (1 + ``margin``) + ``margin_abs``.
+- **No-regression tier**: the classical controller's cost is kept per amplitude draw (the
+  reference's discrete amplitudes, 13 by default; exponentially weighted over ``KEY_MEMORY``
+  of its steps at that amplitude, known once it holds ``window``). Each actor step at an
+  amplitude whose cost is known adds its cost and that expected cost to the last
+  ``regress_window`` such steps. Trip
+  when their ratio exceeds 1 + ``regress_margin`` sqrt(regress_window / n), over all n of them
+  while fewer (from ``1 / JUDGE_FROM`` of the window on): the margin of a mean over n steps,
+  as its noise scales; a trip also gives the controller back what it had adapted before the
+  actor's stretch (edge/node.py). Dividing by
+  ℓ does not make amplitudes comparable for every controller: MRAC alone costs 3x more per
+  step at 45-50° than at 60-67° (load2-20hz), so R moves 6x from one hold to the next.
+- **Audits** hold the actor off for ``audit_steps`` (plus ``settle``) to measure the classical
+  controller: after ``audit_every`` steps under the actor without a break, so that an adaptive
+  controller's drift over the life moves the baseline with it; and when the actor has run a
+  quarter of ``regress_window`` steps at amplitudes whose cost is not known, once it reaches
+  one again. The first audit comes once the window has filled and replaces both baselines
+  (until then they are the start of the life, an adaptive controller's transient included);
+  a later one is skipped while the actor costs ``AUDIT_BAND`` less than the classical
+  controller at the same amplitudes.
+- Either tier's window starts ``settle`` steps after a change between actor and classical, so
+  neither charges the other's transient. A trip condemns the versions up to the one in force
+  and holds the actor off for ``hold`` steps (doubled on each trip in a row, at most
+  ``MAX_BACKOFF`` times; the streak ends once the actor has run 2 ``regress_window`` steps, at
+  least ``hold``, without a trip) and until a newer version is installed. Each trip is
+  recorded with its tier (for the no-regression tier, ``ratio`` and ``threshold`` are relative
+  to the classical controller's expected cost, 1 = the same).
 - **Probe**: an actor window full before any baseline (weights from the first steps) holds the
   actor off until the baseline is armed, then judges that window: a trip, or the actor back.
 """
@@ -48,15 +58,18 @@ import numpy as np
 NONE, PROBE, TRIP, RELEASE, AUDIT = 0, 1, 2, 3, 4  # what ``observe`` did
 FAST, REGRESS = 0, 1  # the tier of a trip
 BASE_MEMORY = 8  # the baseline forgets with a memory of this many windows of classical steps
+KEY_MEMORY = 1000  # the cost per amplitude forgets with a memory of this many of its steps
 MAX_BACKOFF = 64  # the hold doubles with each trip in a row up to this factor
+JUDGE_FROM = 20  # the no-regression tier judges from 1 / this of its window on
 AUDIT_BAND = 0.25  # no audit while the actor's ratio is this far below the baseline
 MAX_RECORDS = 32  # trips recorded (the first ones; all are counted)
 RECORD_FIELDS = ("version", "step", "ratio", "baseline", "threshold", "tier")
 
 
 class _Ring:
-    """Running sums of cost and level over the last ``size`` steps (``array('d')``: C doubles,
-    cheaper per item than NumPy's, and no Python float is kept, so a step allocates nothing)."""
+    """Running sums of cost and its reference (the level ℓ, or the classical controller's
+    expected cost) over the last ``size`` steps (``array('d')``: C doubles, cheaper per item
+    than NumPy's, and no Python float is kept, so a step allocates nothing)."""
 
     def __init__(self, size: int) -> None:
         self.size = size
@@ -89,7 +102,7 @@ class Guard:
 
     def __init__(self, window: int, settle: int, margin: float, margin_abs: float, hold: int,
                  regress_window: int = 0, regress_margin: float = 0.0, audit_every: int = 0,
-                 audit_steps: int = 0) -> None:
+                 audit_steps: int = 0, keys: int = 1) -> None:
         self.window, self.settle, self.hold = window, settle, hold
         self.margin, self.margin_abs = margin, margin_abs
         self.regress_window, self.regress_margin = regress_window, regress_margin
@@ -99,6 +112,11 @@ class Guard:
         self._slow = _Ring(regress_window) if regress_window > 0 else None
         self._clean_steps = max(hold, 2 * regress_window)  # actor steps without a trip: streak over
         self._decay = 1.0 - 1.0 / (BASE_MEMORY * max(window, 1))
+        # the classical controller's cost per amplitude draw: weighted sums of cost and steps
+        self._key_cost = array("d", bytes(8 * keys))
+        self._key_steps = array("d", bytes(8 * keys))
+        self._key_decay = 1.0 - 1.0 / KEY_MEMORY
+        self._unjudged_limit = max(1, regress_window // 4)
         self.records = np.zeros((MAX_RECORDS, len(RECORD_FIELDS)))
         self.trips = 0
         self.regressions = 0  # trips of the no-regression tier
@@ -136,10 +154,12 @@ class Guard:
                           for r in self.records[:n]]}
 
     # -- per step ---------------------------------------------------------------------------
-    def observe(self, cost: float, level: float, in_force: bool, version: int, step: int) -> int:
+    def observe(self, cost: float, level: float, in_force: bool, version: int, step: int,
+                key: int = 0) -> int:
         """Step ``step``'s cost and reference size; ``in_force``: the actor would act on the
         steps that led here were it not for the guard (weights installed, not forced classical);
-        ``version``: the weights in force. Returns NONE, PROBE, TRIP, RELEASE or AUDIT."""
+        ``version``: the weights in force; ``key``: the amplitude draw of the step's hold (0 up to
+        ``keys``). Returns NONE, PROBE, TRIP, RELEASE or AUDIT."""
         if not self.enabled:
             return NONE
         regime = in_force and not self.holding
@@ -153,9 +173,9 @@ class Guard:
         if self._settle > 0:
             self._settle -= 1
         elif regime:
-            return self._actor_step(cost, level, version, step)
+            return self._actor_step(cost, level, version, step, key)
         else:
-            self._classical_step(cost, level)
+            self._classical_step(cost, level, key)
             if self.probing and self.armed:
                 return self._end_probe(version, step)
         if self.holding and self._hold_left <= 0 and not self.probing and version > self.condemned:
@@ -163,7 +183,10 @@ class Guard:
             return RELEASE
         return NONE
 
-    def _classical_step(self, cost: float, level: float) -> None:
+    def _classical_step(self, cost: float, level: float, key: int) -> None:
+        d = self._key_decay
+        self._key_cost[key] = self._key_cost[key] * d + cost
+        self._key_steps[key] = self._key_steps[key] * d + 1.0
         self.base_cost = self.base_cost * self._decay + cost
         self.base_level = self.base_level * self._decay + level
         self.base_steps += 1
@@ -172,11 +195,16 @@ class Guard:
             self._base_ratio = self.baseline
             self.threshold = self._base_ratio * (1.0 + self.margin) + self.margin_abs
 
-    def _actor_step(self, cost: float, level: float, version: int, step: int) -> int:
+    def _actor_step(self, cost: float, level: float, version: int, step: int, key: int) -> int:
         fast, slow = self._fast, self._slow
         fast.push(cost, level)
+        known = self._key_steps[key] >= self.window
         if slow is not None:
-            slow.push(cost, level)
+            if known:
+                slow.push(cost, self._key_cost[key] / self._key_steps[key])
+                self._judged += 1
+            else:
+                self._unjudged += 1
         n = self._n = self._n + 1
         if n == self._clean_steps:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
@@ -188,31 +216,42 @@ class Guard:
             return PROBE
         if fast.sum_cost > self.threshold * fast.sum_level:
             return self._trip(version, step, FAST, fast.ratio(), self.threshold)
-        if slow is not None and 4 * n >= slow.size:
-            widen = 1.0 if n >= slow.size else math.sqrt(slow.size / n)  # the full window: 1
-            limit = self._base_ratio * (1.0 + self.regress_margin * widen)
+        judged = self._judged
+        if slow is not None and JUDGE_FROM * judged >= slow.size:
+            widen = 1.0 if judged >= slow.size else math.sqrt(slow.size / judged)  # full: 1
+            limit = 1.0 + self.regress_margin * widen
             if slow.sum_cost > limit * slow.sum_level:
                 self.regressions += 1
                 return self._trip(version, step, REGRESS, slow.ratio(), limit)
-        if self.audit_every and n >= self._audit_due:
+        if self.audit_every and (n >= self._audit_due or (
+                not known and self._unjudged >= self._unjudged_limit)):
             return self._audit(n)
         return NONE
 
     def _audit(self, n: int) -> int:
         """Hold the actor off to measure the classical controller again, unless the actor is
         ``AUDIT_BAND`` better than the baseline: a fall of the classical controller's cost that
-        large is not expected of an adaptive controller once it has adapted (an assumption; the
-        controllers' own R varies by more than that from one amplitude hold to the next)."""
-        ring = self._slow or self._fast
-        if self.audits and ring.sum_cost <= self._base_ratio * (1.0 - AUDIT_BAND) * ring.sum_level:
+        large is not expected of an adaptive controller once it has adapted (an assumption)."""
+        if self.audits and self._far_better():
             self._audit_due = n + self.audit_every
+            self._unjudged = 0
             return NONE
-        if not self.audits:  # the baseline so far is the start of the life: measure it afresh
+        if not self.audits:  # the baselines so far are the start of the life: measure afresh
             self.base_cost = self.base_level = 0.0
+            for key in range(len(self._key_steps)):
+                self._key_cost[key] = self._key_steps[key] = 0.0
         self.holding = True
         self.audits += 1
         self._hold_left = self.audit_steps + self.settle
         return AUDIT
+
+    def _far_better(self) -> bool:
+        """The actor's window costs ``AUDIT_BAND`` less than the classical controller's."""
+        slow = self._slow
+        if slow is not None:
+            return 0.0 < slow.sum_cost <= (1.0 - AUDIT_BAND) * slow.sum_level
+        fast = self._fast
+        return fast.sum_cost <= self._base_ratio * (1.0 - AUDIT_BAND) * fast.sum_level
 
     def _end_probe(self, version: int, step: int) -> int:
         self.probing = False
@@ -235,7 +274,7 @@ class Guard:
         self._fast.clear()
         if self._slow is not None:
             self._slow.clear()
-        self._n = 0
+        self._n = self._judged = self._unjudged = 0
         # the first audit once the window has filled: until then the baseline is the start of
         # the life, before an adaptive controller has adapted
         self._audit_due = self.audit_every if self.audits else min(

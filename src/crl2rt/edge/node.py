@@ -181,6 +181,9 @@ class EdgeNode:
         self.pending: tuple[ActorWeights, int] | None = None
         self.newest_offered = 0  # versions up to this one are refused (rolled back ones too)
         self.guard = self._make_guard()
+        # the controller's adapted state as it was when the actor last began to act
+        self._adapted = tuple(a.copy() for a in self.controller.adapted)
+        self._alone = True
         self.last_now = 0.0
         self.reset(np.zeros(tr.N_ACTIONS))
 
@@ -203,7 +206,8 @@ class EdgeNode:
         e = self.cfg.edge
         return Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin,
                      e.guard_margin_abs, e.guard_hold_steps, e.guard_regress_window_steps,
-                     e.guard_regress_margin, e.guard_audit_every_steps, e.guard_audit_steps)
+                     e.guard_regress_margin, e.guard_audit_every_steps, e.guard_audit_steps,
+                     keys=len(self.cpg.values))
 
     def warm_up(self) -> None:
         """Run every per-step path once (compiling the numba kernels), then start afresh.
@@ -241,6 +245,8 @@ class EdgeNode:
         """Start a (new) life at sensor step ``step_index`` with the plant resting at ``phi``."""
         self.cpg.reset()
         self.controller.reset()
+        self._save_adapted()
+        self._alone = True
         self._phi[:] = 0.0  # at rest, unless the reading says otherwise with a valid angle
         if _copy_finite(np.asarray(phi, dtype=np.float64), self._phi):
             self.counters.bad_sensor += 1
@@ -278,6 +284,17 @@ class EdgeNode:
         self.pending = self.previous
         self.counters.rollbacks += 1
         return True
+
+    def _save_adapted(self) -> None:
+        for saved, live in zip(self._adapted, self.controller.adapted, strict=True):
+            np.copyto(saved, live)
+
+    def _restore_adapted(self) -> None:
+        """Condemned weights ran: the controller alone resumes with what it had adapted alone
+        (an adaptive controller's model or gains, bent by the actor's stretch, would otherwise
+        stay bent for thousands of steps: MRAC at load2-20hz, docs/learning.md)."""
+        for saved, live in zip(self._adapted, self.controller.adapted, strict=True):
+            np.copyto(live, saved)
 
     def _install(self) -> None:
         weights, version = self.pending
@@ -351,8 +368,9 @@ class EdgeNode:
         guard = self.guard
         if guard.enabled:  # the cost of the actions so far, before this step's
             in_force = self.active is not None and not self.forced_classical
-            event = guard.observe(cost, level, in_force, self.version, step_index)
+            event = guard.observe(cost, level, in_force, self.version, step_index, cpg.hold_draw)
             if event == TRIP:
+                self._restore_adapted()
                 c.guard_trips += 1
                 c.guard_regressions = guard.regressions
             elif event == PROBE:
@@ -367,7 +385,11 @@ class EdgeNode:
         t3 = timer() if timer else 0
 
         action = self.action
-        actor_slot = (not self.forced_classical and self.active is not None and not guard.holding
+        alone = self.forced_classical or guard.holding or self.active is None
+        if self._alone and not alone:  # the actor begins: what the controller adapted alone
+            self._save_adapted()
+        self._alone = alone
+        actor_slot = (not alone
                       and (step_index - self._origin) % self.cycle >= self.classical_steps)
         if actor_slot:
             shielded = self.shield_rad > 0.0 and is_damage(ref, phi, self.shield_rad)

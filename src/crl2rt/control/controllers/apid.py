@@ -24,6 +24,7 @@ class AdaptivePID(Controller):
         self.core = PIDCore(cfg.kp, cfg.ki, cfg.kd, cfg.integral_limit)
         self.rate = cfg.learning_rate
         self.max_factor = cfg.gain_max_factor
+        self.adapted = (self.core.state[: 3],)  # kp, ki, kd (a view)
 
     def reset(self) -> None:
         self.core.reset()

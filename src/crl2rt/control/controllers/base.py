@@ -30,6 +30,9 @@ class Controller(ABC):
     """Base class of the classical controllers (one file each, see ``registry``)."""
 
     name: ClassVar[str]
+    # the arrays of what the controller has adapted over the life (a model, gains), which the
+    # edge restores when it returns to the controller alone after condemned weights (node.py)
+    adapted: tuple[np.ndarray, ...] = ()
 
     @abstractmethod
     def reset(self) -> None:

@@ -37,6 +37,7 @@ class MRAC(Controller):
         self._ff = np.zeros(N_WINGS)
         self._gain = np.zeros(self.dim)
         self._p_psi = np.zeros(self.dim)
+        self.adapted = (self.theta, self.cov)  # the plant model; the regressor stays measured
         self.reset()
 
     def reset(self) -> None:
