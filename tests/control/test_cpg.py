@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from crl2rt.control.cpg import CPG, amplitude_table
+from crl2rt.errors import ConfigError
 
 
 def _trace(cfg, steps, seed=0):
@@ -63,3 +64,19 @@ def test_seed_reproduces_and_reset_restarts(cfg):
     a, b = _trace(cfg, 5000, seed=11), _trace(cfg, 5000, seed=11)
     assert np.array_equal(a, b)
     assert not np.array_equal(a, _trace(cfg, 5000, seed=12))
+
+
+def test_hold_draw_names_the_amplitude_each_hold_settles_at(cfg):
+    cpg = CPG(cfg, seed=4)
+    hold, draws = cpg.hold_steps, set()
+    for k in range(8 * hold):
+        if k % hold == hold // 2:  # mid-hold: every wing has adopted the hold's draw
+            assert np.allclose(cpg.amplitudes, cpg.values[cpg.hold_draw])
+            draws.add(cpg.hold_draw)
+        cpg.advance()
+    assert len(draws) > 1  # the draws changed, and the index followed them
+
+
+def test_a_hold_no_longer_than_the_lookahead_is_refused(cfg):
+    with pytest.raises(ConfigError, match="amplitude_hold_s"):
+        CPG(cfg.replace(**{"reference.amplitude_hold_s": 0.001}))  # 2 steps, lookahead 3

@@ -8,7 +8,18 @@ import numpy as np
 import pytest
 
 from crl2rt.control.actor import constant_blob
-from crl2rt.edge.guard import AUDIT, MAX_BACKOFF, MAX_RECORDS, NONE, PROBE, REGRESS, RELEASE, TRIP, Guard
+from crl2rt.edge.guard import (
+    AUDIT,
+    BACKOFF_GROWTH,
+    MAX_BACKOFF,
+    MAX_RECORDS,
+    NONE,
+    PROBE,
+    REGRESS,
+    RELEASE,
+    TRIP,
+    Guard,
+)
 from crl2rt.edge.node import EdgeNode
 from crl2rt.plant.simulator import Plant
 from crl2rt.protocol import rows as tr
@@ -54,7 +65,7 @@ def test_the_hold_lasts_its_steps_and_ends_only_with_a_newer_version():
     assert events == [RELEASE] + [NONE] * (HOLD - 1) and not g.holding
 
 
-def test_trips_in_a_row_double_the_hold_up_to_a_bound():
+def test_trips_in_a_row_lengthen_the_hold_up_to_a_bound():
     g = _guard()
     _feed(g, 100, 0.36, in_force=False)
     holds, version = [], 1
@@ -65,7 +76,7 @@ def test_trips_in_a_row_double_the_hold_up_to_a_bound():
         while g.observe(0.36, 1.0, True, version, 0) != RELEASE:  # a newer version at once
             held += 1
         holds.append(held)
-    assert holds[:3] == [HOLD, 2 * HOLD, 4 * HOLD]
+    assert holds[:3] == [HOLD, BACKOFF_GROWTH * HOLD, BACKOFF_GROWTH ** 2 * HOLD]
     assert holds[-2:] == [MAX_BACKOFF * HOLD] * 2 and g.trips == 9
     _feed(g, SETTLE + HOLD, 0.36, in_force=True, version=version)  # a clean run resets the streak
     assert g.streak == 0
@@ -277,13 +288,14 @@ def test_each_saturating_version_trips_and_a_zero_correction_one_brings_the_acto
         while node.mode != "interleaved":  # held off until the hold ends
             phi = _loop(node, plant, k, 1, phi)
             k += 1
-        acted_at, trips = k, node.counters.guard_trips
+        acted_at, trips, acted = k, node.counters.guard_trips, node.counters.actor
         while node.counters.guard_trips == trips and k - acted_at < 1500:
             phi = _loop(node, plant, k, 1, phi)
             k += 1
         if kind != 0.0:
             assert node.counters.guard_trips == version and k - acted_at <= 500, kind
-    assert node.counters.guard_trips == 3 and node.mode == "interleaved" and node.version == 4
+    # the zero correction ran its 1 500 steps untripped (audits of the controller alone aside)
+    assert node.counters.guard_trips == 3 and node.version == 4 and node.counters.actor > acted + 300
     assert [t["version"] for t in node.report()["guard"]["trips"]] == [1, 2, 3]
 
 
@@ -294,8 +306,8 @@ def test_a_zero_correction_actor_never_trips(cfg):
     assert node.counters.guard_trips == 0 and node.counters.guard_probes == 1
     # audits of 1 000 steps alone: the first once the no-regression window has filled, then one
     # at an amplitude of the reference's not yet measured
-    assert node.counters.guard_audits == 2 and node.guard.held_steps < 2 * 1050 + 400
-    assert node.mode == "interleaved" and node.counters.actor > 800
+    assert node.counters.guard_audits == 3 and node.guard.held_steps < 1050 + 2 * 450 + 400
+    assert node.guard.condemned == 0 and node.counters.actor > 800  # never condemned
 
 
 def test_the_classical_controllers_own_costs_never_trip(cfg):

@@ -29,19 +29,21 @@ sources, and costs on actor slots and classical slots under the same weights do 
   actor's stretch (edge/node.py). Dividing by
   ℓ does not make amplitudes comparable for every controller: MRAC alone costs 3x more per
   step at 45-50° than at 60-67° (load2-20hz), so R moves 6x from one hold to the next.
-- **Audits** hold the actor off for ``audit_steps`` (plus ``settle``) to measure the classical
-  controller: after ``audit_every`` steps under the actor without a break, so that an adaptive
-  controller's drift over the life moves the baseline with it; and when the actor has run a
-  quarter of ``regress_window`` steps at amplitudes whose cost is not known, once it reaches
-  one again. The first audit comes once the window has filled and replaces both baselines
-  (until then they are the start of the life, an adaptive controller's transient included);
-  a later one is skipped while the actor costs ``AUDIT_BAND`` less than the classical
-  controller at the same amplitudes.
+- **Audits** hold the actor off (plus ``settle``) to measure the classical controller: for
+  ``audit_steps`` after ``audit_every`` steps under the actor without a break, so that an
+  adaptive controller's drift over the life moves the baseline with it; and for 2 ``window``
+  when the actor has run a quarter of ``regress_window`` steps at amplitudes whose cost is not
+  known, once it reaches one again. The first audit comes once the window has filled and
+  replaces both baselines (until then they are the start of the life, an adaptive
+  controller's transient included); a later one is skipped while the actor costs
+  ``AUDIT_BAND`` less than the classical controller at the same amplitudes.
 - Either tier's window starts ``settle`` steps after a change between actor and classical, so
   neither charges the other's transient. A trip condemns the versions up to the one in force
-  and holds the actor off for ``hold`` steps (doubled on each trip in a row, at most
-  ``MAX_BACKOFF`` times; the streak ends once the actor has run 2 ``regress_window`` steps, at
-  least ``hold``, without a trip) and until a newer version is installed. Each trip is
+  and holds the actor off for ``hold`` steps (``BACKOFF_GROWTH`` times longer on each trip in a
+  row, at most ``MAX_BACKOFF`` times: a failed return costs a few hundred steps at up to 3x
+  the classical cost, so returns after failures are made rarer fast; the streak ends once
+  the actor has run 2 ``regress_window`` steps, at least ``hold``, without a trip) and until
+  a newer version is installed. Each trip is
   recorded with its tier (for the no-regression tier, ``ratio`` and ``threshold`` are relative
   to the classical controller's expected cost, 1 = the same).
 - **Probe**: an actor window full before any baseline (weights from the first steps) holds the
@@ -59,7 +61,8 @@ NONE, PROBE, TRIP, RELEASE, AUDIT = 0, 1, 2, 3, 4  # what ``observe`` did
 FAST, REGRESS = 0, 1  # the tier of a trip
 BASE_MEMORY = 8  # the baseline forgets with a memory of this many windows of classical steps
 KEY_MEMORY = 1000  # the cost per amplitude forgets with a memory of this many of its steps
-MAX_BACKOFF = 64  # the hold doubles with each trip in a row up to this factor
+MAX_BACKOFF = 64  # the hold grows with each trip in a row up to this factor
+BACKOFF_GROWTH = 4  # by this factor per trip in a row
 JUDGE_FROM = 20  # the no-regression tier judges from 1 / this of its window on
 AUDIT_BAND = 0.25  # no audit while the actor's ratio is this far below the baseline
 MAX_RECORDS = 32  # trips recorded (the first ones; all are counted)
@@ -116,7 +119,7 @@ class Guard:
         self._key_cost = array("d", bytes(8 * keys))
         self._key_steps = array("d", bytes(8 * keys))
         self._key_decay = 1.0 - 1.0 / KEY_MEMORY
-        self._unjudged_limit = max(1, regress_window // 4)
+        self._unmeasured_limit = max(1, regress_window // 4)
         self.records = np.zeros((MAX_RECORDS, len(RECORD_FIELDS)))
         self.trips = 0
         self.regressions = 0  # trips of the no-regression tier
@@ -200,11 +203,11 @@ class Guard:
         fast.push(cost, level)
         known = self._key_steps[key] >= self.window
         if slow is not None:
-            if known:
+            if known:  # this step's cost against the classical controller's at its amplitude
                 slow.push(cost, self._key_cost[key] / self._key_steps[key])
                 self._judged += 1
             else:
-                self._unjudged += 1
+                self._unmeasured += 1
         n = self._n = self._n + 1
         if n == self._clean_steps:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
@@ -223,26 +226,28 @@ class Guard:
             if slow.sum_cost > limit * slow.sum_level:
                 self.regressions += 1
                 return self._trip(version, step, REGRESS, slow.ratio(), limit)
-        if self.audit_every and (n >= self._audit_due or (
-                not known and self._unjudged >= self._unjudged_limit)):
-            return self._audit(n)
+        if self.audit_every and n >= self._audit_due:
+            return self._audit(n, self.audit_steps)
+        if self.audit_every and not known and self._unmeasured >= self._unmeasured_limit:
+            return self._audit(n, 2 * self.window)  # long enough to know this amplitude
         return NONE
 
-    def _audit(self, n: int) -> int:
+    def _audit(self, n: int, steps: int) -> int:
         """Hold the actor off to measure the classical controller again, unless the actor is
         ``AUDIT_BAND`` better than the baseline: a fall of the classical controller's cost that
         large is not expected of an adaptive controller once it has adapted (an assumption)."""
         if self.audits and self._far_better():
             self._audit_due = n + self.audit_every
-            self._unjudged = 0
+            self._unmeasured = 0
             return NONE
         if not self.audits:  # the baselines so far are the start of the life: measure afresh
             self.base_cost = self.base_level = 0.0
             for key in range(len(self._key_steps)):
                 self._key_cost[key] = self._key_steps[key] = 0.0
+            steps = self.audit_steps
         self.holding = True
         self.audits += 1
-        self._hold_left = self.audit_steps + self.settle
+        self._hold_left = steps + self.settle
         return AUDIT
 
     def _far_better(self) -> bool:
@@ -267,14 +272,14 @@ class Guard:
         self.condemned = max(self.condemned, version)
         self.streak += 1
         self.holding = True
-        self._hold_left = self.hold * min(MAX_BACKOFF, 2 ** min(self.streak - 1, 30))
+        self._hold_left = self.hold * min(MAX_BACKOFF, BACKOFF_GROWTH ** min(self.streak - 1, 15))
         return TRIP
 
     def _clear_windows(self) -> None:
         self._fast.clear()
         if self._slow is not None:
             self._slow.clear()
-        self._n = self._judged = self._unjudged = 0
+        self._n = self._judged = self._unmeasured = 0
         # the first audit once the window has filled: until then the baseline is the start of
         # the life, before an adaptive controller has adapted
         self._audit_due = self.audit_every if self.audits else min(
