@@ -156,3 +156,31 @@ def test_the_registry_and_the_config_take_their_names_from_paper_controllers():
     assert CONTROLLERS["mrac-paper"] is CONTROLLERS["mrac"]
     field = next(f for f in dataclasses.fields(EdgeConfig) if f.name == "controller")
     assert field.metadata["choices"] == NAMES
+
+
+def _drive(ctrl, steps: int) -> None:
+    out, rng, phi = np.empty(4), np.random.default_rng(0), np.zeros(4)
+    for k in range(steps):
+        ref = np.full(4, 0.5 * np.sin(0.05 * k))
+        ctrl.measure(phi)
+        ctrl.act(ref, ref, phi, DT, out)
+        ctrl.observe(out)
+        phi = 0.9 * phi + 0.05 * out + 0.001 * rng.standard_normal(4)
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_adapted_names_live_state_that_the_life_moves(cfg, name):
+    """What the edge restores after condemned weights: state the life moves, and the
+    controller's own arrays (written into, the controller acts otherwise); PID adapts nothing."""
+    restored, kept = (make_controller(name, cfg.controllers) for _ in range(2))
+    start = [a.copy() for a in restored.adapted]
+    _drive(restored, 200)
+    _drive(kept, 200)
+    moved = [not np.array_equal(a, s) for a, s in zip(restored.adapted, start, strict=True)]
+    assert (name == "pid") == (len(moved) == 0) and all(moved)
+    for live, saved in zip(restored.adapted, start, strict=True):
+        np.copyto(live, saved)
+    ref, phi, a, b = np.full(4, 0.3), np.full(4, 0.1), np.empty(4), np.empty(4)
+    restored.act(ref, ref, phi, DT, a)
+    kept.act(ref, ref, phi, DT, b)
+    assert np.array_equal(a, b) == (name == "pid")

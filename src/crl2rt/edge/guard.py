@@ -22,11 +22,10 @@ sources, and costs on actor slots and classical slots under the same weights do 
   reference's discrete amplitudes, 13 by default; exponentially weighted over ``KEY_MEMORY``
   of its steps at that amplitude, known once it holds ``window``). Each actor step at an
   amplitude whose cost is known adds its cost and that expected cost to the last
-  ``regress_window`` such steps. Trip
-  when their ratio exceeds 1 + ``regress_margin`` sqrt(regress_window / n), over all n of them
-  while fewer (from ``1 / JUDGE_FROM`` of the window on): the margin of a mean over n steps,
-  as its noise scales; a trip also gives the controller back what it had adapted before the
-  actor's stretch (edge/node.py). Dividing by
+  ``regress_window`` such steps. Trip when their ratio exceeds 1 + ``regress_margin``
+  sqrt(regress_window / n), over all n of them while fewer (from ``1 / JUDGE_FROM`` of the
+  window on): the margin of a mean over n steps, as its noise scales. A trip also gives the
+  controller back what it had adapted before the actor's stretch (edge/node.py). Dividing by
   ℓ does not make amplitudes comparable for every controller: MRAC alone costs 3x more per
   step at 45-50° than at 60-67° (load2-20hz), so R moves 6x from one hold to the next.
 - **Audits** hold the actor off (plus ``settle``) to measure the classical controller: for
@@ -39,13 +38,13 @@ sources, and costs on actor slots and classical slots under the same weights do 
   ``AUDIT_BAND`` less than the classical controller at the same amplitudes.
 - Either tier's window starts ``settle`` steps after a change between actor and classical, so
   neither charges the other's transient. A trip condemns the versions up to the one in force
-  and holds the actor off for ``hold`` steps (``BACKOFF_GROWTH`` times longer on each trip in a
-  row, at most ``MAX_BACKOFF`` times: a failed return costs a few hundred steps at up to 3x
-  the classical cost, so returns after failures are made rarer fast; the streak ends once
-  the actor has run 2 ``regress_window`` steps, at least ``hold``, without a trip) and until
-  a newer version is installed. Each trip is
-  recorded with its tier (for the no-regression tier, ``ratio`` and ``threshold`` are relative
-  to the classical controller's expected cost, 1 = the same).
+  and holds the actor off for ``hold`` steps and until a newer version is installed; the hold
+  is ``BACKOFF_GROWTH`` times longer on each trip in a row, at most ``MAX_BACKOFF`` times (a
+  failed return costs 100-250 steps at 1.6-5x the classical cost, so returns after failures
+  are made rare fast); the streak ends once the actor has run 2 ``regress_window`` steps, at
+  least ``hold``, without a trip. Each trip is recorded with its tier (for the no-regression
+  tier, ``ratio`` and ``threshold`` are relative to the classical controller's expected cost,
+  1 = the same).
 - **Probe**: an actor window full before any baseline (weights from the first steps) holds the
   actor off until the baseline is armed, then judges that window: a trip, or the actor back.
 """

@@ -20,7 +20,8 @@ refused. Over the wire the plant reports the action it applied over each step; w
 held an older one (a missed deadline), ``take_applied`` puts that one into the state history and
 the controller's model and gives the last row's action amended to it. The performance guard
 (edge/guard.py) sees every step's cost and holds the actor off, classical-only, when the
-weights do worse than the classical controller alone (``guard_trips``, ``report()``).
+weights do worse than the classical controller alone (``guard_trips``, ``report()``); on a
+trip the controller gets back what it had adapted (``Controller.adapted``) when they began.
 A sensor angle that is not finite or beyond ``MAX_ANGLE_RAD`` is replaced by the last good one.
 
 Nothing here reads a clock or touches a socket: ``now`` comes in, stage durations are taken
