@@ -77,6 +77,27 @@ def test_hold_draw_names_the_amplitude_each_hold_settles_at(cfg):
     assert len(draws) > 1  # the draws changed, and the index followed them
 
 
+def test_hold_draw_turns_at_the_hold_boundary_and_restarts_with_reset(cfg):
+    cpg = CPG(cfg, seed=4)
+    first = cpg.hold_draw
+    hold, seen = cpg.hold_steps, []
+    for k in range(6 * hold):
+        if k % hold in (hold - 1, 0):
+            seen.append(cpg.hold_draw)
+        cpg.advance()
+    # the last step of a hold keeps its draw, the first of the next has the next one
+    ends, starts = seen[1::2], seen[2::2]
+    mids = []
+    cpg.reset()
+    for k in range(6 * hold):
+        if k % hold == hold // 2:
+            mids.append(cpg.hold_draw)
+        cpg.advance()
+    assert ends == mids[: len(ends)] and starts == mids[1 : len(starts) + 1]
+    cpg.reset()
+    assert cpg.hold_draw == first
+
+
 def test_a_hold_no_longer_than_the_lookahead_is_refused(cfg):
     with pytest.raises(ConfigError, match="amplitude_hold_s"):
         CPG(cfg.replace(**{"reference.amplitude_hold_s": 0.001}))  # 2 steps, lookahead 3

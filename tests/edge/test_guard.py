@@ -134,7 +134,7 @@ def test_a_regime_inside_the_no_regression_margin_never_trips():
     assert TRIP not in events and g.trips == 0
 
 
-def test_a_short_regime_is_judged_from_a_quarter_window_with_a_wider_margin():
+def test_a_short_regime_is_judged_with_a_margin_that_narrows_as_steps_come_in():
     g = _two_tier()
     _feed(g, 100, 0.36, in_force=False)
     # 1.09 trips the full window (margin 0.05) but not a quarter of it (margin 0.10)
@@ -211,6 +211,20 @@ def test_an_amplitude_never_measured_is_audited_after_a_quarter_window_at_it():
     _feed(g, SETTLE + AUDIT_STEPS, 0.30, in_force=True, start=400, key=2)  # measured there now
     assert not g.holding
     assert TRIP in _feed(g, SLOW, 0.36, in_force=True, version=2, start=500, key=2)  # judged
+
+
+def test_after_the_first_audit_a_new_amplitude_is_audited_for_two_windows():
+    g = _two_amplitudes(keys=3)
+    _feed(g, SETTLE + SLOW, 0.30, in_force=True, start=200, key=0)  # the first audit is due
+    assert g.audits == 1 and g.holding
+    _feed(g, SETTLE + AUDIT_STEPS, 0.30, in_force=True, start=400, key=0)  # it measures key 0
+    assert not g.holding
+    events = _feed(g, SETTLE + SLOW // 4, 0.30, in_force=True, start=600, key=2)
+    assert events[-1] == AUDIT and g.audits == 2
+    held = 0
+    while g.observe(0.30, 1.0, True, 1, 700 + held, 2) != RELEASE:
+        held += 1
+    assert held + 1 == 2 * W + SETTLE and g.trips == 0
 
 
 # -- a real plant and a real EdgeNode -----------------------------------------------------------
@@ -304,8 +318,8 @@ def test_a_zero_correction_actor_never_trips(cfg):
     node.offer_weights(_blob(node.shape, 0.0), 1)  # from the first step: probed first
     _loop(node, plant, 0, 4000, phi)
     assert node.counters.guard_trips == 0 and node.counters.guard_probes == 1
-    # audits of 1 000 steps alone: the first once the no-regression window has filled, then one
-    # at an amplitude of the reference's not yet measured
+    # audits alone: the first (1 000 steps) once the no-regression window has filled, then two
+    # of 400 at amplitudes not measured since
     assert node.counters.guard_audits == 3 and node.guard.held_steps < 1050 + 2 * 450 + 400
     assert node.guard.condemned == 0 and node.counters.actor > 800  # never condemned
 

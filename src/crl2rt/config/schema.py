@@ -262,8 +262,9 @@ class EdgeConfig:
     guard_margin: float = param(lo=0, hi=100, source="calibrated")
     guard_margin_abs: float = param(lo=0, hi=100, source="calibrated")
     guard_hold_steps: int = param(lo=1, hi=10**9, source="assumed", unit="steps")
-    # its no-regression tier: a trip when the ratio over the last regress_window steps under the
-    # actor (over n while fewer) exceeds the classical one's (1 + margin sqrt(window / n)); 0 = off
+    # its no-regression tier: a trip when the cost of the last regress_window steps under the
+    # actor (n while fewer) exceeds the classical controller's at the same amplitudes by the
+    # factor 1 + margin sqrt(window / n); 0 = off
     guard_regress_window_steps: int = param(lo=0, hi=1_000_000, source="assumed", unit="steps")
     guard_regress_margin: float = param(lo=0, hi=100, source="assumed")
     # audits: after this many actor steps in a row, the classical controller alone measured again

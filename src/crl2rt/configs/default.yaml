@@ -136,8 +136,9 @@ edge:                      # time-interleaving, Alg. 1
   guard_margin_abs: 0.02   # absolute margin (MRAC's own windows vary 0.003-0.022 at 20 Hz)   [calibrated]
   guard_hold_steps: 1000   # 0.5 s classical after a trip, 4x per trip in a row (<= 64x)   [assumed]
   # its no-regression tier (docs/learning.md, "The no-regression guarantee"): a trip when the
-  # ratio over the last window under the actor exceeds the classical one's (1 + margin), the
-  # margin widened as sqrt(window / n) while only n steps are in; audits re-measure the baseline
+  # cost of the last window under the actor exceeds the classical controller's at the same
+  # amplitudes by the margin, widened as sqrt(window / n) while only n steps are in; audits
+  # re-measure the classical costs
   guard_regress_window_steps: 2000  # 1 s: two amplitude holds                          [assumed]
   guard_regress_margin: 0.05        # PID alone's 2000-step ratio varies 1.8-6.6 % (cv) [assumed]
   guard_audit_every_steps: 8000     # 4 s of actor steps in a row, then                 [assumed]

@@ -20,14 +20,15 @@ sources, and costs on actor slots and classical slots under the same weights do 
   once it holds ``window`` steps). Trip when R > R_c (1 + ``margin``) + ``margin_abs``.
 - **No-regression tier**: the classical controller's cost is kept per amplitude draw (the
   reference's discrete amplitudes, 13 by default; exponentially weighted over ``KEY_MEMORY``
-  of its steps at that amplitude, known once it holds ``window``). Each actor step at an
-  amplitude whose cost is known adds its cost and that expected cost to the last
-  ``regress_window`` such steps. Trip when their ratio exceeds 1 + ``regress_margin``
-  sqrt(regress_window / n), over all n of them while fewer (from ``1 / JUDGE_FROM`` of the
-  window on): the margin of a mean over n steps, as its noise scales. A trip also gives the
-  controller back what it had adapted before the actor's stretch (edge/node.py). Dividing by
-  ℓ does not make amplitudes comparable for every controller: MRAC alone costs 3x more per
-  step at 45-50° than at 60-67° (load2-20hz), so R moves 6x from one hold to the next.
+  of its steps at that amplitude, known once it holds ``window`` of them, at most half that
+  memory). Each actor step at an amplitude whose cost is known adds its cost and that
+  expected cost to the last ``regress_window`` such steps. Trip when their ratio exceeds
+  1 + ``regress_margin`` sqrt(regress_window / n), over all n of them while fewer (from
+  ``1 / JUDGE_FROM`` of the window on, and once the fast tier's window is full): the margin
+  of a mean over n steps, as its noise scales. A trip also gives the controller back what it
+  had adapted before the actor's stretch (edge/node.py). Dividing by ℓ does not make
+  amplitudes comparable for every controller: MRAC alone costs 3x more per step at 45-50°
+  than at 60-67° (load2-20hz), so R moves 6x from one hold to the next.
 - **Audits** hold the actor off (plus ``settle``) to measure the classical controller: for
   ``audit_steps`` after ``audit_every`` steps under the actor without a break, so that an
   adaptive controller's drift over the life moves the baseline with it; and for 2 ``window``
@@ -118,6 +119,7 @@ class Guard:
         self._key_cost = array("d", bytes(8 * keys))
         self._key_steps = array("d", bytes(8 * keys))
         self._key_decay = 1.0 - 1.0 / KEY_MEMORY
+        self._known_steps = min(window, KEY_MEMORY // 2)  # weighted steps for a cost to count
         self._unmeasured_limit = max(1, regress_window // 4)
         self.records = np.zeros((MAX_RECORDS, len(RECORD_FIELDS)))
         self.trips = 0
@@ -200,7 +202,7 @@ class Guard:
     def _actor_step(self, cost: float, level: float, version: int, step: int, key: int) -> int:
         fast, slow = self._fast, self._slow
         fast.push(cost, level)
-        known = self._key_steps[key] >= self.window
+        known = self._key_steps[key] >= self._known_steps
         if slow is not None:
             if known:  # this step's cost against the classical controller's at its amplitude
                 slow.push(cost, self._key_cost[key] / self._key_steps[key])
