@@ -227,6 +227,14 @@ def test_after_the_first_audit_a_new_amplitude_is_audited_for_two_windows():
     assert held + 1 == 2 * W + SETTLE and g.trips == 0
 
 
+def test_a_window_longer_than_the_amplitude_memory_still_lets_amplitudes_be_known():
+    g = Guard(1200, SETTLE, margin=0.25, margin_abs=0.02, hold=HOLD, regress_window=2000,
+              regress_margin=0.05, audit_every=0, audit_steps=0, keys=1)
+    _feed(g, 1300, 0.30, in_force=False)  # 1 300 steps weigh 727 in a memory of 1 000
+    events = _feed(g, SETTLE + 2000, 0.30 * 1.1, in_force=True, start=1300)
+    assert TRIP in events and g.regressions == 1
+
+
 # -- a real plant and a real EdgeNode -----------------------------------------------------------
 def _blob(shape, kind) -> bytes:
     """Every weight and bias +5, -5, ±9 alternating, or 0 (a zero residual)."""
