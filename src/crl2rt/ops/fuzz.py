@@ -42,7 +42,7 @@ from crl2rt.config import Config, load_config
 from crl2rt.control import actor
 from crl2rt.drivers import udp
 from crl2rt.errors import Crl2rtError, ProtocolError
-from crl2rt.ops.demo import Role, free_ports
+from crl2rt.ops.demo import Role
 from crl2rt.ops.hostile import (
     HEADERS,
     Probe,
@@ -159,12 +159,12 @@ class LinkFuzz:
     answer_unit = "datagrams from the role"
     probe_field = "weights_version"
 
-    def __init__(self, cfg: Config, run_dir: Path, pacing: str = "lockstep") -> None:
+    def __init__(self, cfg: Config, run_dir: Path, port: int, pacing: str = "lockstep") -> None:
         self.cfg, self.run_dir, self.mode = cfg, run_dir, pacing
         self.pacing = pacing if self.paced else None
         self.role, self.peer = self.name.split("<-")
         run_dir.mkdir(parents=True, exist_ok=True)
-        self.address = (LOCAL, free_ports(1)[0])
+        self.address = (LOCAL, port)  # the role's, held free by ``run`` while peers bind
         self.hostile = Peer(self.peer, self.role, cfg, self.address, self.pacing)
         self.hostile.on_message = self.heard
         self.peers = {self.peer: self.hostile.address}
@@ -306,8 +306,8 @@ class PlantFromEdge(LinkFuzz):
 
     name = "plant<-edge"
 
-    def __init__(self, cfg: Config, run_dir: Path, pacing: str = "lockstep") -> None:
-        super().__init__(cfg, run_dir, pacing)
+    def __init__(self, cfg: Config, run_dir: Path, port: int, pacing: str = "lockstep") -> None:
+        super().__init__(cfg, run_dir, port, pacing)
         self.step = 0
 
     def heard(self, msg_type: int, payload) -> None:
@@ -331,8 +331,8 @@ class EdgeFromPlant(LinkFuzz):
 
     name = "edge<-plant"
 
-    def __init__(self, cfg: Config, run_dir: Path, pacing: str = "lockstep") -> None:
-        super().__init__(cfg, run_dir, pacing)
+    def __init__(self, cfg: Config, run_dir: Path, port: int, pacing: str = "lockstep") -> None:
+        super().__init__(cfg, run_dir, port, pacing)
         self.cloud = Peer("cloud", "edge", cfg, self.address, None)
         self.cloud.on_message = lambda t, payload: answer_rows(self.cloud, t, payload, cfg, 1)
         self.peers["cloud"] = self.cloud.address
@@ -399,8 +399,8 @@ class EdgeFromCloud(LinkFuzz):
     answer_unit = "steps of the live plant"
     probe_field = "updates"
 
-    def __init__(self, cfg: Config, run_dir: Path, pacing: str = "lockstep") -> None:
-        super().__init__(cfg, run_dir, pacing)
+    def __init__(self, cfg: Config, run_dir: Path, port: int, pacing: str = "lockstep") -> None:
+        super().__init__(cfg, run_dir, port, pacing)
         self.plant_endpoint = UdpEndpoint((LOCAL, 0))
         self.peers["plant"] = self.plant_endpoint.address
         links = Links("plant", cfg.hash(), {"edge": self.address}, pacing=pacing)
@@ -522,8 +522,8 @@ class CloudFromEdge(LinkFuzz):
 
     name = "cloud<-edge"
 
-    def __init__(self, cfg: Config, run_dir: Path, pacing: str = "lockstep") -> None:
-        super().__init__(cfg, run_dir, pacing)
+    def __init__(self, cfg: Config, run_dir: Path, port: int, pacing: str = "lockstep") -> None:
+        super().__init__(cfg, run_dir, port, pacing)
         self.step = 0
         self.per = messages.rows_per_datagram(  # as many rows as the edge sends in one
             cfg.task.state_dim, wire.MAX_DATAGRAM - wire.HEADER_SIZE - wire.TAG_SIZE)
@@ -584,8 +584,15 @@ def run(links: tuple[str, ...] = LINKS, count: int = 100_000, seed: int = 0,
         raise ValueError(f"unknown links {unknown}; valid: {list(LINKS)}")
     cfg = load_config(condition="load1-60hz")  # the roles' default
     with TemporaryDirectory(prefix="crl2rt-fuzz-") as tmp:
-        fuzzers = [FUZZERS[name](cfg, Path(tmp) / name.replace("<-", "-from-"), pacing)
-                   for name in links]
+        # the roles' ports stay bound here while this process binds its peers' sockets, so that
+        # no peer is given one of them (it was: "cannot bind ... Address already in use")
+        held = [UdpEndpoint((LOCAL, 0)) for _ in links]
+        try:
+            fuzzers = [FUZZERS[name](cfg, Path(tmp) / name.replace("<-", "-from-"),
+                                     h.address[1], pacing) for name, h in zip(links, held, strict=True)]
+        finally:
+            for h in held:
+                h.close()
         try:
             for f in fuzzers:
                 f.start()
