@@ -3,7 +3,8 @@ an actor had run them, so every trip is a false one (docs/journal/2026-12-17.md,
 
 Per setting WINDOW:MARGIN:EVERY:STEPS (the no-regression window and margin, the audit interval
 and length): the no-regression trips per controller over 6 conditions x seeds 0-1 and the
-fraction of the lives held; ``--blocks`` prints R per 250-step block of one cell instead.
+fraction of the lives held; ``--blocks`` prints R per 250-step block of one cell instead, and
+per 500-step block the hold's amplitude, the cost per step and R.
 
     .venv/bin/python scripts/guard_replay.py 2000:0.05:8000:1000 [--steps 20000]
     .venv/bin/python scripts/guard_replay.py --blocks mrac load2-20hz 1
@@ -16,6 +17,7 @@ import argparse
 import numpy as np
 
 from crl2rt.config import load_config
+from crl2rt.control.cpg import CPG
 from crl2rt.drivers.classical import advance
 from crl2rt.edge.guard import TRIP, Guard
 from crl2rt.edge.node import EdgeNode
@@ -64,9 +66,14 @@ def main() -> None:
     args = parser.parse_args()
     if args.blocks:
         controller, condition, seed = args.blocks
-        costs, levels, _ = alone(controller, condition, int(seed), args.steps)
+        costs, levels, keys = alone(controller, condition, int(seed), args.steps)
         r = costs.reshape(-1, 250).sum(1) / levels.reshape(-1, 250).sum(1)
         print(np.round(r / np.median(r), 2).tolist())
+        degrees = np.degrees(CPG(load_config(condition=condition)).values)
+        for start in range(0, args.steps, 500):  # the hold's draw and the cost per step
+            block = slice(start, start + 500)
+            print(f"{start:6d} {degrees[keys[start]]:5.1f} deg  cost {costs[block].mean():.5f}"
+                  f"  R {costs[block].sum() / levels[block].sum():.4f}")
         return
     lives = {(k, c, s): alone(k, c, s, args.steps)
              for k in ("pid", "apid", "mrac") for c in CONDITIONS for s in (0, 1)}

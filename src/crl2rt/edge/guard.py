@@ -27,8 +27,8 @@ sources, and costs on actor slots and classical slots under the same weights do 
   ``1 / JUDGE_FROM`` of the window on, and once the fast tier's window is full): the margin
   of a mean over n steps, as its noise scales. A trip also gives the controller back what it
   had adapted before the actor's stretch (edge/node.py). Dividing by ℓ does not make
-  amplitudes comparable for every controller: MRAC alone costs 3x more per step at 45-50°
-  than at 60-67° (load2-20hz), so R moves 6x from one hold to the next.
+  amplitudes comparable for every controller: MRAC alone costs about 3x more per step at
+  45-47.5° than at 57.5-70° (load2-20hz), so R moves 6x from one hold to the next.
 - **Audits** hold the actor off (plus ``settle``) to measure the classical controller: for
   ``audit_steps`` after ``audit_every`` steps under the actor without a break, so that an
   adaptive controller's drift over the life moves the baseline with it; and for 2 ``window``

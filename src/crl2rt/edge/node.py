@@ -425,8 +425,8 @@ class EdgeNode:
             t4 = timer() if timer else 0
             if installing:
                 self._record(self._stage["weight_install"], t4 - t3)
-            # ε_TICP only with weights in force: without, this is the classical controller alone
-            alone = self.forced_classical or guard.holding or self.active is None
+            if installing:  # ε_TICP only with weights in force: without, the controller alone
+                alone = self.forced_classical or guard.holding
             self._classical(step_index, ref, phi, action, perturb=not alone)
             source = tr.SOURCE_ALONE if alone else tr.SOURCE_CLASSICAL
             c.classical += 1
