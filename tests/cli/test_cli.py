@@ -57,6 +57,13 @@ def test_bench_edge_json_has_the_issue_keys(capsys):
                                                     / report["numpy_infer_us"])
 
 
+def test_bench_edge_text_names_the_ratios_and_their_targets(capsys):
+    assert main(["bench", "edge", "--steps", "2000", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "x the NumPy actor's" in out and "(target <= 3x)" in out
+    assert out.splitlines()[2].split()[0] == "sensor_unpack"  # the stage table
+
+
 def test_run_classical_only_json(capsys):
     assert main(["run", "--steps", "800", "--classical-only", "--json", "--quiet"]) == 0
     summary = json.loads(capsys.readouterr().out)

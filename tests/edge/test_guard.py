@@ -9,6 +9,7 @@ import pytest
 
 from crl2rt.control.actor import constant_blob
 from crl2rt.edge.guard import (
+    ALLOW_MARGIN,
     AUDIT,
     BACKOFF_GROWTH,
     MAX_BACKOFF,
@@ -125,6 +126,27 @@ def test_a_regime_slightly_worse_trips_the_no_regression_tier_not_the_fast_one()
     (record,) = g.report()["trips"]
     # the tier's ratio is to the classical controller's cost at the same amplitude
     assert record["tier"] == REGRESS and record["ratio"] == pytest.approx(1.07)
+
+
+def _allowing(allowance: int) -> Guard:
+    """A fast tier at 2x (MRAC's margin_abs is several times its R), an allowance."""
+    g = Guard(W, SETTLE, margin=1.0, margin_abs=0.02, hold=HOLD, regress_window=SLOW,
+              regress_margin=0.05, allowance=allowance)
+    _feed(g, 100, 0.36, in_force=False)
+    return g
+
+
+def test_the_learning_allowance_judges_its_steps_with_the_wider_margin():
+    g = _allowing(150)
+    events = _feed(g, 400, 0.36 * 1.07, in_force=True, version=2, start=100)
+    # 7 % worse passes the allowance's margin; the window it filled meanwhile trips right after
+    assert events.index(TRIP) == SETTLE + 150 and g.regressions == 1 and g.acted == 151
+    g = _allowing(10_000)
+    assert TRIP not in _feed(g, 2000, 0.36 * (1 + ALLOW_MARGIN - 0.01), in_force=True, start=100)
+    g = _allowing(10_000)  # beyond it: tripped inside the allowance
+    events = _feed(g, 2000, 0.36 * (1 + ALLOW_MARGIN + 0.05), in_force=True, start=100)
+    assert TRIP in events and g.regressions == 1
+    assert g.report()["trips"][0]["threshold"] > 1 + ALLOW_MARGIN
 
 
 def test_a_regime_inside_the_no_regression_margin_never_trips():
@@ -259,6 +281,11 @@ def _node_and_plant(cfg, seed=0):
     phi = plant.reset()
     node.reset(phi)
     return node, plant, phi
+
+
+def test_the_node_gives_its_guard_the_configured_allowance(cfg):
+    assert EdgeNode(cfg).guard.allowance == cfg.edge.guard_allow_steps == 4000
+    assert EdgeNode(cfg.replace(**{"edge.guard_allow_steps": 0})).guard.allowance == 0
 
 
 @pytest.mark.parametrize("kind", [5.0, -5.0, "alt"])

@@ -55,9 +55,11 @@ def cmd_bench_edge(args: argparse.Namespace) -> int:
     t = report["targets"]
     print(f"slowest control frequency {report['slowest_control_hz']:,.0f} Hz "
           f"(1 / p99.9; {report['vs_paper_slowest']:.1f}x the paper's 395 µs cycle)")
-    print(f"total median {report['total_median_us']:.1f} µs (target <= {t['total_median_us']:g}), "
-          f"p99.9 {report['total_p999_us']:.1f} µs (target <= {t['total_p999_us']:g}); of it, "
-          f"take_applied (the plant's applied action, protocol 3) {report['take_applied_us']:.2f} µs")
+    print(f"path median {report['total_median_us']:.1f} µs, {report['path_vs_actor']:.2f}x the "
+          f"NumPy actor's {report['numpy_infer_us']:.2f} µs (target <= {t['path_vs_actor']:g}x); "
+          f"p99.9 {report['total_p999_us']:.1f} µs, {report['path_p999_vs_median']:.2f}x the "
+          f"median (target <= {t['path_p999_vs_median']:g}x); of it, take_applied "
+          f"{report['take_applied_us']:.2f} µs")
     if report["torch_infer_us"] is None:
         print(f"actor inference: NumPy {report['numpy_infer_us']:.2f} µs; torch not installed, "
               "no baseline")

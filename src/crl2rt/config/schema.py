@@ -267,6 +267,9 @@ class EdgeConfig:
     # factor 1 + margin sqrt(window / n); 0 = off
     guard_regress_window_steps: int = param(lo=0, hi=1_000_000, source="assumed", unit="steps")
     guard_regress_margin: float = param(lo=0, hi=100, source="assumed")
+    # its learning allowance: the first this many steps under the actor in a run are judged with
+    # a margin of 50 % (edge/guard.py: ALLOW_MARGIN)
+    guard_allow_steps: int = param(lo=0, hi=10**9, source="assumed", unit="steps")
     # audits: after this many actor steps in a row, the classical controller alone measured again
     guard_audit_every_steps: int = param(lo=0, hi=10**9, source="assumed", unit="steps")
     guard_audit_steps: int = param(lo=0, hi=1_000_000, source="assumed", unit="steps")

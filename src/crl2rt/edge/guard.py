@@ -25,7 +25,9 @@ sources, and costs on actor slots and classical slots under the same weights do 
   expected cost to the last ``regress_window`` such steps. Trip when their ratio exceeds
   1 + ``regress_margin`` sqrt(regress_window / n), over all n of them while fewer (from
   ``1 / JUDGE_FROM`` of the window on, and once the fast tier's window is full): the margin
-  of a mean over n steps, as its noise scales. A trip also gives the controller back what it
+  of a mean over n steps, as its noise scales. Over the first ``allowance`` steps under the
+  actor in the guard's life (the learning allowance: early learning is often worse before it
+  is better) the margin is ``ALLOW_MARGIN`` instead. A trip also gives the controller back what it
   had adapted before the actor's stretch (edge/node.py). Dividing by ℓ does not make
   amplitudes comparable for every controller: MRAC alone costs about 3x more per step at
   45-47.5° than at 57.5-70° (load2-20hz), so R moves 6x from one hold to the next.
@@ -64,6 +66,7 @@ KEY_MEMORY = 1000  # the cost per amplitude forgets with a memory of this many o
 MAX_BACKOFF = 64  # the hold grows with each trip in a row up to this factor
 BACKOFF_GROWTH = 4  # by this factor per trip in a row
 JUDGE_FROM = 20  # the no-regression tier judges from 1 / this of its window on
+ALLOW_MARGIN = 0.5  # the no-regression tier's margin over the learning allowance
 AUDIT_BAND = 0.25  # no audit while the actor's ratio is this far below the baseline
 MAX_RECORDS = 32  # trips recorded (the first ones; all are counted)
 RECORD_FIELDS = ("version", "step", "ratio", "baseline", "threshold", "tier")
@@ -105,11 +108,13 @@ class Guard:
 
     def __init__(self, window: int, settle: int, margin: float, margin_abs: float, hold: int,
                  regress_window: int = 0, regress_margin: float = 0.0, audit_every: int = 0,
-                 audit_steps: int = 0, keys: int = 1) -> None:
+                 audit_steps: int = 0, keys: int = 1, allowance: int = 0) -> None:
         self.window, self.settle, self.hold = window, settle, hold
         self.margin, self.margin_abs = margin, margin_abs
         self.regress_window, self.regress_margin = regress_window, regress_margin
         self.audit_every, self.audit_steps = audit_every, audit_steps
+        self.allowance = allowance  # steps under the actor judged with ALLOW_MARGIN
+        self.acted = 0  # steps under the actor so far (past settle), over the guard's life
         self.enabled = window > 0
         self._fast = _Ring(window)
         self._slow = _Ring(regress_window) if regress_window > 0 else None
@@ -153,6 +158,7 @@ class Guard:
                 "holding": self.holding, "condemned_through": self.condemned,
                 "trips_total": self.trips, "regressions": self.regressions,
                 "audits": self.audits, "held_steps": self.held_steps,
+                "allowance_left": max(0, self.allowance - self.acted),
                 "trips": [dict(zip(RECORD_FIELDS, (int(r[0]), int(r[1]), *map(float, r[2:5]),
                                                    int(r[5])), strict=True))
                           for r in self.records[:n]]}
@@ -210,6 +216,7 @@ class Guard:
             else:
                 self._unmeasured += 1
         n = self._n = self._n + 1
+        self.acted += 1
         if n == self._clean_steps:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
         if n < self.window:
@@ -223,7 +230,10 @@ class Guard:
         judged = self._judged
         if slow is not None and JUDGE_FROM * judged >= slow.size:
             widen = 1.0 if judged >= slow.size else math.sqrt(slow.size / judged)  # full: 1
-            limit = 1.0 + self.regress_margin * widen
+            margin = self.regress_margin
+            if self.acted <= self.allowance:
+                margin = max(margin, ALLOW_MARGIN)
+            limit = 1.0 + margin * widen
             if slow.sum_cost > limit * slow.sum_level:
                 self.regressions += 1
                 return self._trip(version, step, REGRESS, slow.ratio(), limit)

@@ -208,7 +208,7 @@ class EdgeNode:
         return Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin,
                      e.guard_margin_abs, e.guard_hold_steps, e.guard_regress_window_steps,
                      e.guard_regress_margin, e.guard_audit_every_steps, e.guard_audit_steps,
-                     keys=len(self.cpg.values))
+                     keys=len(self.cpg.values), allowance=e.guard_allow_steps)
 
     def warm_up(self) -> None:
         """Run every per-step path once (compiling the numba kernels), then start afresh.
