@@ -44,8 +44,9 @@ def alone(controller: str, condition: str, seed: int, steps: int) -> tuple[np.nd
 
 
 def replay(costs, levels, keys, setting: tuple[float, ...]) -> Guard:
-    """The guard of the shipped config with this no-regression setting, fed the costs with the
-    actor in force from step 300 on (a trip: the next version)."""
+    """The guard of the shipped config with this no-regression setting and no learning
+    allowance (stricter than shipped: every false trip of the allowance's steps counts), fed the
+    costs with the actor in force from step 300 on (a trip: the next version)."""
     e = load_config().edge
     window, margin, every, audit = setting
     g = Guard(e.guard_window_steps, e.guard_settle_steps, e.guard_margin, e.guard_margin_abs,

@@ -149,6 +149,43 @@ def test_the_learning_allowance_judges_its_steps_with_the_wider_margin():
     assert g.report()["trips"][0]["threshold"] > 1 + ALLOW_MARGIN
 
 
+def test_the_allowance_counts_actor_steps_over_the_run_not_per_stretch():
+    g = _allowing(150)
+    assert TRIP not in _feed(g, SETTLE + 100, 0.36 * 1.07, in_force=True, start=100)
+    _feed(g, 3 * SETTLE, 0.36, in_force=False, start=300)  # a break: the windows start again
+    events = _feed(g, SETTLE + 100, 0.36 * 1.07, in_force=True, start=400)
+    # per stretch it would wait for step 151 of this one; over the run it is spent at its 51st
+    assert events.index(TRIP) == SETTLE + 51 and g.acted == 152
+
+
+def _stream_events(allowance: int, seed: int) -> tuple[list[int], Guard]:
+    """Noisy costs within 5 % of the classical ones, with bursts at 10x every 700 steps under the actor (fast
+    trips), audits, amplitudes; a new version after each trip, as a cloud would send."""
+    g = Guard(W, SETTLE, margin=0.25, margin_abs=0.02, hold=HOLD, regress_window=SLOW,
+              regress_margin=0.05, audit_every=EVERY, audit_steps=AUDIT_STEPS, keys=2,
+              allowance=allowance)
+    rng = np.random.default_rng(seed)
+    ratios = 0.36 * rng.uniform(0.92, 1.04, 6000)
+    burst = np.arange(6000) % 700 < 40
+    events, version = [], 1
+    for k, r in enumerate(ratios):
+        acting = k >= 200 and not g.holding
+        r = r * 10.0 if acting and burst[k] else r  # bad weights: the fast tier's at once
+        events.append(g.observe(r, 1.0, k >= 200, version, k, (k // 250) % 2))
+        version += events[-1] == TRIP
+    return events, g
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_where_no_regression_trips_without_an_allowance_it_changes_nothing(seed):
+    """A wider margin can only remove trips: a stream that never trips the no-regression tier
+    without the allowance gets the same decisions, step for step, with it."""
+    strict, g0 = _stream_events(0, seed)
+    allowed, g1 = _stream_events(10_000, seed)
+    assert g0.regressions == 0 and g0.trips >= 3 and g0.audits >= 1  # fast trips, audits
+    assert allowed == strict and g1.trips == g0.trips
+
+
 def test_a_regime_inside_the_no_regression_margin_never_trips():
     g = _two_tier()
     _feed(g, 100, 0.36, in_force=False)

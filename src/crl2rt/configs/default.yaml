@@ -141,7 +141,7 @@ edge:                      # time-interleaving, Alg. 1
   # re-measure the classical costs
   guard_regress_window_steps: 2000  # 1 s: two amplitude holds                          [assumed]
   guard_regress_margin: 0.05        # PID alone's 2000-step ratio varies 1.8-6.6 % (cv) [assumed]
-  guard_allow_steps: 4000           # 2 s: first actor steps judged at a 50 % margin    [assumed]
+  guard_allow_steps: 4000           # 2 s: first actor steps at a 50 % margin; 0 = off  [assumed]
   guard_audit_every_steps: 8000     # 4 s of actor steps in a row, then                 [assumed]
   guard_audit_steps: 1000           # 0.5 s of the classical controller alone           [assumed]
 

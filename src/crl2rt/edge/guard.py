@@ -26,8 +26,10 @@ sources, and costs on actor slots and classical slots under the same weights do 
   1 + ``regress_margin`` sqrt(regress_window / n), over all n of them while fewer (from
   ``1 / JUDGE_FROM`` of the window on, and once the fast tier's window is full): the margin
   of a mean over n steps, as its noise scales. Over the first ``allowance`` steps under the
-  actor in the guard's life (the learning allowance: early learning is often worse before it
-  is better) the margin is ``ALLOW_MARGIN`` instead. A trip also gives the controller back what it
+  actor in the guard's lifetime (the run: damage resets do not restart it; the learning
+  allowance, as early learning can be worse before it is better) the margin is
+  ``ALLOW_MARGIN`` instead, if larger. That defers the verdict: from the next step on, the
+  window, those steps included, is judged at ``regress_margin``. A trip also gives the controller back what it
   had adapted before the actor's stretch (edge/node.py). Dividing by ℓ does not make
   amplitudes comparable for every controller: MRAC alone costs about 3x more per step at
   45-47.5° than at 57.5-70° (load2-20hz), so R moves 6x from one hold to the next.
@@ -114,7 +116,8 @@ class Guard:
         self.regress_window, self.regress_margin = regress_window, regress_margin
         self.audit_every, self.audit_steps = audit_every, audit_steps
         self.allowance = allowance  # steps under the actor judged with ALLOW_MARGIN
-        self.acted = 0  # steps under the actor so far (past settle), over the guard's life
+        self._allow_margin = max(regress_margin, ALLOW_MARGIN)
+        self.acted = 0  # steps under the actor so far (past settle), over the guard's lifetime
         self.enabled = window > 0
         self._fast = _Ring(window)
         self._slow = _Ring(regress_window) if regress_window > 0 else None
@@ -230,9 +233,7 @@ class Guard:
         judged = self._judged
         if slow is not None and JUDGE_FROM * judged >= slow.size:
             widen = 1.0 if judged >= slow.size else math.sqrt(slow.size / judged)  # full: 1
-            margin = self.regress_margin
-            if self.acted <= self.allowance:
-                margin = max(margin, ALLOW_MARGIN)
+            margin = self._allow_margin if self.acted <= self.allowance else self.regress_margin
             limit = 1.0 + margin * widen
             if slow.sum_cost > limit * slow.sum_level:
                 self.regressions += 1
