@@ -79,6 +79,7 @@ def test_crl2rt_and_rl_cells_learn_and_count_updates():
     # segments are made of rows under the actor: not the ~60 before the first weights nor the
     # guard's probe of them (a window and its settle, 250 steps)
     assert row["guard"]["trips"] == 0 and 0.0 < row["guard"]["held_fraction"] < 0.5
+    assert row["guard"]["trip_steps"] == []
     assert branches["first"] == 1 and sum(branches.values()) >= (800 - 60 - 250) // 200
     assert row["level_exponent"] == 1.0  # 600 steps: the fit needs two groups of 8 holds
     pytest.importorskip("stable_baselines3")

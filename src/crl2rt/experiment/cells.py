@@ -137,7 +137,9 @@ def run_cell(cell: Cell, progress=None) -> tuple[dict[str, Any], np.ndarray]:
         row["level_exponent"] = exponent
     if cell.mode == "crl2rt":  # how often the guard fell back to the classical controller alone
         row["guard"] = {"trips": guard["trips_total"], "regressions": guard["regressions"],
-                        "audits": guard["audits"], "held_fraction": guard["held_steps"] / len(costs)}
+                        "audits": guard["audits"], "held_fraction": guard["held_steps"] / len(costs),
+                        # the step and tier (0 fast, 1 no-regression) of each of the first trips
+                        "trip_steps": [[t["step"], t["tier"]] for t in guard["trips"]]}
     return row, _curve(np.asarray(costs))
 
 
