@@ -29,10 +29,11 @@ sources, and costs on actor slots and classical slots under the same weights do 
   actor in the guard's lifetime (the run: damage resets do not restart it; the learning
   allowance, as early learning can be worse before it is better) the margin is
   ``ALLOW_MARGIN`` instead, if larger. That defers the verdict: from the next step on, the
-  window, those steps included, is judged at ``regress_margin``. A trip also gives the controller back what it
-  had adapted before the actor's stretch (edge/node.py). Dividing by ℓ does not make
-  amplitudes comparable for every controller: MRAC alone costs about 3x more per step at
-  45-47.5° than at 57.5-70° (load2-20hz), so R moves 6x from one hold to the next.
+  window, those steps included, is judged at ``regress_margin``. A trip also gives the
+  controller back what it had adapted before the actor's stretch (edge/node.py). Dividing
+  by ℓ does not make amplitudes comparable for every controller: MRAC alone costs about 3x
+  more per step at 45-47.5° than at 57.5-70° (load2-20hz), so R moves 6x from one hold to
+  the next.
 - **Audits** hold the actor off (plus ``settle``) to measure the classical controller: for
   ``audit_steps`` after ``audit_every`` steps under the actor without a break, so that an
   adaptive controller's drift over the life moves the baseline with it; and for 2 ``window``
