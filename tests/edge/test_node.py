@@ -522,3 +522,16 @@ def test_a_life_starting_on_an_invalid_reading_starts_at_rest(cfg):
     node.step(7, np.array([1e300, 0.1, np.nan, -0.2]), 0.0)
     row = node.transition
     assert np.isfinite(row.astype(np.float32)).all()
+
+
+def test_stage_timing_keeps_one_sample_per_step_of_each_stage(cfg):
+    node = EdgeNode(cfg, timer=time.perf_counter_ns)
+    node.offer_weights(_blob(node), 1)
+    _run(node, _readings(400))
+    s = node.telemetry.summary()
+    assert s["cpg"]["count"] == s["state"]["count"] == s["cost"]["count"] == 400
+    assert s["classical"]["count"] + s["actor"]["count"] == 400 and s["actor"]["count"] > 100
+    assert s["weight_install"]["count"] == 1
+    untimed = EdgeNode(cfg)
+    _run(untimed, _readings(10))
+    assert all(v["count"] == 0 for v in untimed.telemetry.summary().values())

@@ -51,3 +51,34 @@ def test_record_allocates_nothing():
     grown = tracemalloc.get_traced_memory()[0] - before
     tracemalloc.stop()
     assert grown < 1024
+
+
+def test_pending_durations_are_binned_by_flush_once():
+    tel = StageTelemetry()
+    total, actor = tel.index["total"], tel.index["actor"]
+    tel.pending[total] = 40_000  # ns
+    tel.pending[actor] = 7_000
+    tel.flush()
+    tel.flush()  # nothing pending: nothing added
+    s = tel.summary()
+    assert s["total"]["count"] == 1 and s["actor"]["count"] == 1 and s["cost"]["count"] == 0
+    assert s["total"]["max_us"] == pytest.approx(40.0)
+    tel.pending[0] = 90_000  # the first stage: read before any quantile would flush
+    first = tel.stages[0]
+    assert tel.summary()[first]["count"] == 1  # the summary bins what is pending first
+    assert tel.quantile(0, 1.0) == pytest.approx(90e-6)
+    tel.record(0, float("nan"))  # no index out of range: the underflow bin
+    assert tel.counts[0, 0] == 1
+
+
+def test_flush_allocates_nothing():
+    tel = StageTelemetry()
+    tel.flush()
+    tracemalloc.start()
+    before = tracemalloc.get_traced_memory()[0]
+    for k in range(5000):
+        tel.pending[k % 11] = 1000 * (1 + k % 50)
+        tel.flush()
+    grown = tracemalloc.get_traced_memory()[0] - before
+    tracemalloc.stop()
+    assert grown < 1024

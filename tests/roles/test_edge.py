@@ -321,3 +321,16 @@ def test_a_restarted_plant_starts_a_new_run_at_the_edge():
     assert fresh.k == 300 and fresh.failure is None
     assert edge.plant_restarts == 1 and edge.node.counters.steps == 200 + 300
     assert edge.node.counters.stale_steps == 0
+
+
+def test_every_timed_reading_is_counted_once_also_those_that_take_no_step():
+    import time
+
+    b = Bench(cloud=False, clock_ns=time.perf_counter_ns)
+    edge = b.edge
+    for k in range(9):  # 5-7 damaged; 6 and 7 only ask for the reset again (no node step)
+        b.sensor(k, phi=FAR if k in (5, 6, 7) else ZERO, life_time=0.0 if k == 8 else None)
+        edge.record_path(0, 1000, 2000 + k)  # as the driver does, after each reading
+    s = edge.node.telemetry.summary()
+    assert s["total"]["count"] == s["send"]["count"] == 9
+    assert s["cpg"]["count"] == 7 and s["sensor_unpack"]["count"] == 7

@@ -7,7 +7,9 @@ datagram the bench times, as the UDP driver does, from the bytes in hand to the 
 core queued (the ACTION, and every fourth reading the TRANSITIONS batch its row closed). That
 is the ``total`` stage; the others are the core's and the node's own stage timing, on as in
 the deployed edge. The baselines, measured in the same run: the NumPy actor's inference alone
-in a tight loop (``path_vs_actor`` = path median / inference median; the tail,
+in a tight loop, in blocks of ``BLOCK_INFERENCES`` between every ``BLOCK`` readings of the
+path, so that both are sampled at the same machine speed (these VMs change speed by up to 2x
+within seconds; ``path_vs_actor`` = path median / inference median; the tail,
 ``path_p999_vs_median``); and the same weights evaluated by eager PyTorch (tensor from the
 NumPy state, forward under ``no_grad``, back to NumPy), alone and inside the same path.
 Without torch installed the torch baseline is skipped.
@@ -31,6 +33,8 @@ from crl2rt.roles.plant import PlantCore
 
 PAPER_SLOWEST_US = 395.0  # the paper's slowest cycle, Table 7 (2534 Hz)
 TARGETS = {"path_vs_actor": 3.0, "path_p999_vs_median": 3.0, "numpy_vs_torch": 4.0}
+BLOCK = 2000  # readings of the path between two blocks of the baseline's inferences
+BLOCK_INFERENCES = 500
 
 
 class TorchActor:
@@ -79,8 +83,9 @@ class HandshakeOnly(RoleCore):
         pass
 
 
-def _path(cfg, blob: bytes, steps: int, actor=None, progress=None) -> EdgeCore:
-    """``steps`` readings through a fresh edge core; its telemetry holds the path's stages."""
+def _path(cfg, blob: bytes, steps: int, actor=None, progress=None, between=None) -> EdgeCore:
+    """``steps`` readings through a fresh edge core; its telemetry holds the path's stages.
+    ``between()`` runs untimed after every ``BLOCK`` readings."""
     h = cfg.hash()
 
     def links(role: str, *peers: str, paced: bool = True) -> Links:
@@ -99,7 +104,7 @@ def _path(cfg, blob: bytes, steps: int, actor=None, progress=None) -> EdgeCore:
     for address_, core in cores.items():
         core.handle_timer(0.0)
         queue += [(d, address_, to) for d, to in core.links.take_datagrams()]
-    shown = 0
+    shown = readings = 0
     with realtime_loop(cfg.edge.gc_freeze):
         while queue and not plant.finished:
             data, src, dst = queue.pop(0)
@@ -111,6 +116,9 @@ def _path(cfg, blob: bytes, steps: int, actor=None, progress=None) -> EdgeCore:
             out = core.links.take_datagrams()
             if dst == EDGE and src == PLANT:
                 edge.record_path(t0, t1, clock())
+                readings += 1
+                if between is not None and readings % BLOCK == 0:
+                    between()
             queue += [(d, dst, to) for d, to in out]
             if progress is not None and plant.k - shown >= 5000:
                 progress(plant.k - shown)
@@ -119,14 +127,19 @@ def _path(cfg, blob: bytes, steps: int, actor=None, progress=None) -> EdgeCore:
 
 
 def _infer_us(actor, weights: ActorWeights, states: np.ndarray) -> np.ndarray:
+    with realtime_loop():
+        return _timed_inferences(actor, weights, states)
+
+
+def _timed_inferences(actor, weights: ActorWeights, states: np.ndarray) -> np.ndarray:
+    """µs of each inference, one per state (inside the caller's realtime loop)."""
     clock = time.perf_counter_ns
     out = np.zeros(4)
     times = np.empty(len(states))
-    with realtime_loop():
-        for i, s in enumerate(states):
-            t0 = clock()
-            actor.infer(weights, s, out)
-            times[i] = clock() - t0
+    for i, s in enumerate(states):
+        t0 = clock()
+        actor.infer(weights, s, out)
+        times[i] = clock() - t0
     return times * 1e-3
 
 
@@ -164,14 +177,21 @@ def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "p
                                                       "edge.guard_margin": 100.0,
                                                       "edge.guard_regress_margin": 100.0,
                                                       "edge.guard_audit_every_steps": 0})
-    blob = encode_blob(*xavier_weights(cfg.network.actor_shape(cfg.task.state_dim), cfg.seed))
+    shape = cfg.network.actor_shape(cfg.task.state_dim)
+    blob = encode_blob(*xavier_weights(shape, cfg.seed))
     _path(cfg, blob, 200)  # compile the kernels before timing
-    edge = _path(cfg, blob, steps, progress=progress)
+    weights = decode_blob(blob, shape)
+    states = np.random.default_rng(0).uniform(-1, 1, (infer_calls, cfg.task.state_dim))
+    reference, blocks = NumpyActor(shape), []
+
+    def baseline_block() -> None:  # the NumPy actor alone, at the path's machine speed
+        k = len(blocks) * BLOCK_INFERENCES % len(states)
+        blocks.append(_timed_inferences(reference, weights, states[k:k + BLOCK_INFERENCES]))
+
+    edge = _path(cfg, blob, steps, progress=progress, between=baseline_block)
     node = edge.node
     stages = {k: v for k, v in node.telemetry.summary().items() if v["count"] > 0}
-    weights = decode_blob(blob, node.shape)
-    states = np.random.default_rng(0).uniform(-1, 1, (infer_calls, cfg.task.state_dim))
-    numpy_us = _infer_us(NumpyActor(node.shape), weights, states)
+    numpy_us = np.concatenate(blocks) if blocks else _infer_us(reference, weights, states)
     path = stages["total"]
     numpy_median = float(np.median(numpy_us))
     counters = vars(node.counters).copy()  # before take_applied is timed on the same node
@@ -194,11 +214,12 @@ def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "p
     if _torch_available():
         torch_actor = TorchActor(weights)
         torch_us = _infer_us(torch_actor, weights, states)
+        beside = _infer_us(reference, weights, states)  # NumPy again, at the same speed
         torch_path = _path(cfg, blob, min(steps, 10_000), torch_actor).node.telemetry.summary()
         report.update({
             "torch_infer_us": float(np.median(torch_us)),
             "torch_infer_p99_us": float(np.percentile(torch_us, 99)),
-            "numpy_vs_torch": float(np.median(torch_us) / numpy_median),
+            "numpy_vs_torch": float(np.median(torch_us) / np.median(beside)),
             "torch_edge_total_median_us": torch_path["total"]["median_us"],
             "torch_edge_actor_median_us": torch_path["actor"]["median_us"],
             "numpy_edge_actor_median_us": stages["actor"]["median_us"],

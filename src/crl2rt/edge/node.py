@@ -336,6 +336,8 @@ class EdgeNode:
         """Choose the action for sensor step ``step_index``; the row is in ``self.transition``."""
         c = self.counters
         timer = self._timer
+        if timer:  # the last reading's stages, binned in one call (edge/telemetry.py)
+            self.telemetry.flush()
         t0 = timer() if timer else 0
         if step_index < self._next:  # duplicate or reordered: keep the last action
             c.stale_steps += 1
@@ -417,21 +419,23 @@ class EdgeNode:
                 else:
                     c.fallbacks += 1
             t4 = timer() if timer else 0
-            self._record(self._stage["actor"], t4 - t3)
+            if timer:
+                self.telemetry.pending[self._stage["actor"]] = t4 - t3
         else:
             installing = self.pending is not None
             if installing:
                 self._install()
             t4 = timer() if timer else 0
-            if installing:
-                self._record(self._stage["weight_install"], t4 - t3)
+            if installing and timer:
+                self.telemetry.pending[self._stage["weight_install"]] = t4 - t3
             if installing:  # ε_TICP only with weights in force: without, the controller alone
                 alone = self.forced_classical or guard.holding
             self._classical(step_index, ref, phi, action, perturb=not alone)
             source = tr.SOURCE_ALONE if alone else tr.SOURCE_CLASSICAL
             c.classical += 1
             t5 = timer() if timer else 0
-            self._record(self._stage["classical"], t5 - t4)
+            if timer:
+                self.telemetry.pending[self._stage["classical"]] = t5 - t4
             t4 = t5
         self.controller.observe(action)
         self._last_action[:] = action
@@ -449,9 +453,10 @@ class EdgeNode:
         cpg.advance()
         if timer:
             t6 = timer()
-            self._record(self._stage["cpg"], (t1 - t0) + (t6 - t5))
-            self._record(self._stage["cost"], t2 - t1)
-            self._record(self._stage["state"], t3 - t2)
+            pending, stage = self.telemetry.pending, self._stage
+            pending[stage["cpg"]] = (t1 - t0) + (t6 - t5)
+            pending[stage["cost"]] = t2 - t1
+            pending[stage["state"]] = t3 - t2
         return action
 
     def _classical(self, step_index: int, ref: np.ndarray, phi: np.ndarray, action: np.ndarray,
@@ -478,7 +483,3 @@ class EdgeNode:
         g *= 2.0 * eps
         g -= eps
         self._offset_index = 0
-
-    def _record(self, stage: int, nanoseconds: int) -> None:
-        if self._timer:
-            self.telemetry.record(stage, nanoseconds * 1e-9)

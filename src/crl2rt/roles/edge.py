@@ -35,7 +35,7 @@ from crl2rt.config import Config
 from crl2rt.edge import lives
 from crl2rt.edge.batch import RowBatch
 from crl2rt.edge.node import EdgeNode
-from crl2rt.edge.telemetry import StageTelemetry
+from crl2rt.edge.telemetry import NONE, StageTelemetry
 from crl2rt.errors import ProtocolError, WeightBlobError
 from crl2rt.protocol import chunks, messages
 from crl2rt.protocol import rows as tr
@@ -323,10 +323,10 @@ class EdgeCore(RoleCore):
             self._offered = None
 
     def _time_stages(self, t0: int, t1: int, t2: int, t3: int, t4: int) -> None:
-        tel, st = self.node.telemetry, self._st
-        tel.record(st["sensor_unpack"], (t1 - t0) * 1e-9)
-        tel.record(st["action_pack"], (t3 - t2) * 1e-9)
-        tel.record(st["transition_pack"], (t4 - t3) * 1e-9)
+        pending, st = self.node.telemetry.pending, self._st  # binned at the next step
+        pending[st["sensor_unpack"]] = t1 - t0
+        pending[st["action_pack"]] = t3 - t2
+        pending[st["transition_pack"]] = t4 - t3
 
     def record_path(self, received_ns: int, handled_ns: int, sent_ns: int) -> None:
         """The driver's times for one reading: bytes in hand, handled, its datagrams sent."""
@@ -334,8 +334,11 @@ class EdgeCore(RoleCore):
             return
         self._answered = False
         tel, st = self.node.telemetry, self._st
-        tel.record(st["send"], (sent_ns - handled_ns) * 1e-9)
-        tel.record(st["total"], (sent_ns - received_ns) * 1e-9)
+        pending = tel.pending
+        if pending[st["total"]] != NONE:  # the last reading took no step (no flush): bin it
+            tel.flush()
+        pending[st["send"]] = sent_ns - handled_ns
+        pending[st["total"]] = sent_ns - received_ns
         self.interval_max_ns = max(self.interval_max_ns, sent_ns - received_ns)
 
     # -- watchdogs --------------------------------------------------------------------------
