@@ -128,59 +128,6 @@ def test_a_regime_slightly_worse_trips_the_no_regression_tier_not_the_fast_one()
     assert record["tier"] == REGRESS and record["ratio"] == pytest.approx(1.07)
 
 
-def _audited_twice(actor_ratio: float) -> Guard:
-    """The first audit (new baselines), then EVERY steps at ``actor_ratio`` x the classical cost
-    and the second audit, released: the actor about to come back."""
-    g = _two_tier()
-    _feed(g, 100, 0.36, in_force=False)
-    assert _feed(g, SETTLE + SLOW, 0.36, in_force=True)[-1] == AUDIT
-    assert _feed(g, SETTLE + AUDIT_STEPS, 0.36, in_force=True)[-1] == RELEASE
-    assert _feed(g, SETTLE + EVERY, 0.36 * actor_ratio, in_force=True)[-1] == AUDIT
-    assert _feed(g, SETTLE + AUDIT_STEPS, 0.36, in_force=True)[-1] == RELEASE
-    assert g.audits == 2 and g.trips == 0
-    return g
-
-
-def test_an_audit_does_not_end_the_no_regression_window():
-    # 7 % worse from the return on: alone in a fresh window that trips at n = 52 (above); here
-    # the window still holds the 10 % better steps from before the audit
-    g = _audited_twice(0.9)
-    assert TRIP not in _feed(g, SETTLE + 60, 0.36 * 1.07, in_force=True)
-    assert TRIP in _feed(g, SLOW, 0.36 * 1.07, in_force=True)  # until they are pushed out
-    # and evidence against the actor is not dropped by an audit either: 4 % worse for EVERY
-    # steps (under the margin), then 7 % worse trips sooner than in a fresh window
-    g = _audited_twice(1.04)
-    events = _feed(g, SETTLE + 60, 0.36 * 1.07, in_force=True)
-    assert events.index(TRIP) < SETTLE + 52 - 1
-
-
-def test_the_first_audit_measures_afresh_and_starts_the_window_afresh():
-    g = _two_tier()
-    _feed(g, 100, 0.36, in_force=False)
-    assert _feed(g, SETTLE + SLOW, 0.36 * 1.04, in_force=True)[-1] == AUDIT  # under the margin
-    assert _feed(g, SETTLE + AUDIT_STEPS, 0.36, in_force=True)[-1] == RELEASE
-    events = _feed(g, SETTLE + 60, 0.36 * 1.07, in_force=True)
-    assert events.index(TRIP) == SETTLE + 52 - 1  # the 4 % worse steps were not kept
-
-
-def test_a_break_that_is_not_the_audit_starts_the_next_window_afresh():
-    g = _audited_twice(0.9)
-    _feed(g, 30, 0.36, in_force=False)  # e.g. the cloud went silent right after the audit
-    events = _feed(g, SETTLE + 60, 0.36 * 1.07, in_force=True)
-    assert events.index(TRIP) == SETTLE + 52 - 1  # as in a fresh window
-
-
-def test_a_trip_starts_the_next_window_afresh():
-    g = _audited_twice(0.9)
-    while _feed(g, 1, 0.36 * 1.5, in_force=True, version=1) != [TRIP]:  # the fast tier
-        assert g.trips == 0
-    while _feed(g, 1, 0.36, in_force=True, version=2) != [RELEASE]:  # held, then version 2
-        assert g.holding
-    # the better steps before the trip are gone: 7 % worse trips at n = 52, as in a fresh window
-    events = _feed(g, SETTLE + 60, 0.36 * 1.07, in_force=True, version=2)
-    assert events.index(TRIP) == SETTLE + 52 - 1
-
-
 def _allowing(allowance: int) -> Guard:
     """A fast tier at 2x (MRAC's margin_abs is several times its R), an allowance."""
     g = Guard(W, SETTLE, margin=1.0, margin_abs=0.02, hold=HOLD, regress_window=SLOW,

@@ -43,18 +43,14 @@ sources, and costs on actor slots and classical slots under the same weights do 
   controller's transient included); a later one is skipped while the actor costs
   ``AUDIT_BAND`` less than the classical controller at the same amplitudes.
 - Either tier's window starts ``settle`` steps after a change between actor and classical, so
-  neither charges the other's transient. After an audit (not the first, whose baselines are
-  new) the no-regression window goes on with the steps from before it: an audit is the
-  guard's own break, and a window cleared by it forgot both an actor's credit (a return's
-  first 200 steps, 27 % worse, tripped an actor that had been 11 % better for 2 000 steps)
-  and the evidence against it (docs/journal/2026-12-17.md, sixth sitting). A trip condemns
-  the versions up to the one in force and holds the actor off for ``hold`` steps and until a
-  newer version is installed; the hold is ``BACKOFF_GROWTH`` times longer on each trip in a
-  row, at most ``MAX_BACKOFF`` times (a failed return costs 100-250 steps at 1.6-5x the
-  classical cost, so returns after failures are made rare fast); the streak ends once the
-  actor has run 2 ``regress_window`` steps, at least ``hold``, without a trip. Each trip is
-  recorded with its tier (for the no-regression tier, ``ratio`` and ``threshold`` are
-  relative to the classical controller's expected cost, 1 = the same).
+  neither charges the other's transient. A trip condemns the versions up to the one in force
+  and holds the actor off for ``hold`` steps and until a newer version is installed; the hold
+  is ``BACKOFF_GROWTH`` times longer on each trip in a row, at most ``MAX_BACKOFF`` times (a
+  failed return costs 100-250 steps at 1.6-5x the classical cost, so returns after failures
+  are made rare fast); the streak ends once the actor has run 2 ``regress_window`` steps, at
+  least ``hold``, without a trip. Each trip is recorded with its tier (for the no-regression
+  tier, ``ratio`` and ``threshold`` are relative to the classical controller's expected cost,
+  1 = the same).
 - **Probe**: an actor window full before any baseline (weights from the first steps) holds the
   actor off until the baseline is armed, then judges that window: a trip, or the actor back.
 """
@@ -152,7 +148,6 @@ class Guard:
         self._regime = False  # whether the actor acted on the step before
         self._settle = 0
         self._hold_left = 0
-        self._keep_evidence = False  # the next stretch follows an audit (not a trip or a start)
         self._clear_windows()
 
     # -- what the node asks -----------------------------------------------------------------
@@ -182,13 +177,10 @@ class Guard:
         if not self.enabled:
             return NONE
         regime = in_force and not self.holding
-        if not in_force:  # a break that is not the audit's (the cloud silent, stale weights)
-            self._keep_evidence = False
         if regime != self._regime:
             self._regime, self._settle = regime, self.settle
             if regime:
-                self._clear_windows(self._keep_evidence)
-                self._keep_evidence = False
+                self._clear_windows()
         if self.holding:
             self.held_steps += 1
             self._hold_left -= 1
@@ -267,7 +259,6 @@ class Guard:
                 self._key_cost[key] = self._key_steps[key] = 0.0
             steps = self.audit_steps
         self.holding = True
-        self._keep_evidence = self.audits > 0  # not the first: its baselines are new
         self.audits += 1
         self._hold_left = steps + self.settle
         return AUDIT
@@ -297,14 +288,11 @@ class Guard:
         self._hold_left = self.hold * min(MAX_BACKOFF, BACKOFF_GROWTH ** min(self.streak - 1, 15))
         return TRIP
 
-    def _clear_windows(self, keep_evidence: bool = False) -> None:
-        """A new stretch under the actor; after an audit the no-regression window goes on."""
+    def _clear_windows(self) -> None:
         self._fast.clear()
-        if not keep_evidence:
-            if self._slow is not None:
-                self._slow.clear()
-            self._judged = 0
-        self._n = self._unmeasured = 0
+        if self._slow is not None:
+            self._slow.clear()
+        self._n = self._judged = self._unmeasured = 0
         # the first audit once the window has filled: until then the baseline is the start of
         # the life, before an adaptive controller has adapted
         self._audit_due = self.audit_every if self.audits else min(
