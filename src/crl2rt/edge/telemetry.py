@@ -27,8 +27,7 @@ _SCALE = BINS / (math.log(HIGH_S) - _LOG_LOW)
 NONE = -1  # a stage with nothing pending
 
 
-# compiled when the module is imported (explicit signatures), not at a role's first datagram
-@numba.njit("void(int64[:, ::1], float64[::1], int64, float64)", cache=True)
+@numba.njit(cache=True)  # compiled on first use (EdgeNode.warm_up): an import loads no SciPy
 def _bin(counts: np.ndarray, maxima: np.ndarray, stage: int, seconds: float) -> None:
     if not seconds > LOW_S:  # NaN too: the underflow bin, never an index out of range
         b = 0
@@ -41,7 +40,7 @@ def _bin(counts: np.ndarray, maxima: np.ndarray, stage: int, seconds: float) -> 
         maxima[stage] = seconds
 
 
-@numba.njit("void(int64[:, ::1], float64[::1], int64[::1])", cache=True)
+@numba.njit(cache=True)
 def _bin_pending(counts: np.ndarray, maxima: np.ndarray, pending: np.ndarray) -> None:
     for stage in range(pending.shape[0]):
         if pending[stage] != NONE:
