@@ -234,8 +234,6 @@ class EdgeNode:
         self._rng.bit_generator.state = rng_state
         self._offsets[:] = offsets
         self._offset_index = index
-        self.telemetry.record(0, 1e-6)  # the telemetry's kernels too, untimed or not
-        self.telemetry.flush()
         self.telemetry.reset()
         self.cpg.reset()
         self.reset(np.zeros(tr.N_ACTIONS))

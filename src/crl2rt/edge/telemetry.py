@@ -27,7 +27,7 @@ _SCALE = BINS / (math.log(HIGH_S) - _LOG_LOW)
 NONE = -1  # a stage with nothing pending
 
 
-@numba.njit(cache=True)  # compiled on first use (EdgeNode.warm_up): an import loads no SciPy
+@numba.njit(cache=True)  # compiled (or loaded) by the first StageTelemetry, before any loop
 def _bin(counts: np.ndarray, maxima: np.ndarray, stage: int, seconds: float) -> None:
     if not seconds > LOW_S:  # NaN too: the underflow bin, never an index out of range
         b = 0
@@ -59,6 +59,10 @@ class StageTelemetry:
         self.edges = np.exp(_LOG_LOW + np.arange(BINS + 1) / _SCALE)
         # this reading's durations in ns by stage, not binned yet (NONE: nothing)
         self.pending = np.full(len(stages), NONE, dtype=np.int64)
+        # the kernels compiled now, not at a role's first datagram (an import stays light)
+        _bin(self.counts, self.maxima, 0, LOW_S)
+        _bin_pending(self.counts, self.maxima, self.pending)
+        self.reset()
 
     def reset(self) -> None:
         self.counts[:] = 0
