@@ -5,9 +5,9 @@ action pack, transition pack, send, and the total) has a histogram of ``BINS`` l
 from 100 ns to 100 ms plus an exact maximum. On the per-reading path a stage's duration is
 written into ``pending`` (nanoseconds; one array store) and ``flush`` bins every pending stage
 in one compiled call (nine or ten Python ``record`` calls a reading were up to 13 % of the
-edge's path: docs/edge.md). ``record`` bins one duration at once, for the rarer measures. Neither allocates;
-quantiles are read from the bins (the bin's upper edge, so they never under-report) and the
-slowest control frequency is 1 / p99.9 of the total.
+edge's path: docs/edge.md). ``record`` bins one duration at once, for the rarer measures.
+Neither allocates; quantiles are read from the bins (the bin's upper edge, so they never
+under-report) and the slowest control frequency is 1 / p99.9 of the total.
 """
 
 from __future__ import annotations
