@@ -4,6 +4,8 @@ a zero-correction actor alone. Unit tests on synthetic costs, then a real plant 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from crl2rt.edge.guard import (
     ALLOW_MARGIN,
     AUDIT,
     BACKOFF_GROWTH,
+    EARLY_FROM,
     MAX_BACKOFF,
     MAX_RECORDS,
     NONE,
@@ -37,16 +40,35 @@ def _feed(g: Guard, n: int, ratio: float, in_force: bool, version: int = 1, star
     return [g.observe(ratio, 1.0, in_force, version, start + k, key) for k in range(n)]
 
 
+def _early_limit(base: float, n: int) -> float:
+    widen = math.sqrt(W / n)
+    return base * (1.0 + 0.25 * widen) + 0.02 * widen
+
+
 def test_a_window_clearly_worse_than_classical_trips_after_settle_plus_window():
     g = _guard()
     _feed(g, 100, 0.36, in_force=False)
-    events = _feed(g, 100, 0.60, in_force=True, version=3, start=100)
+    worse = 0.36 * 1.25 + 0.021  # beyond the full window's margin, within every wider one
+    events = _feed(g, 100, worse, in_force=True, version=3, start=100)
     assert events.index(TRIP) == SETTLE + W - 1 and events.count(TRIP) == 1
     assert g.holding and g.condemned == 3
     (record,) = g.report()["trips"]
     assert record["version"] == 3 and record["step"] == 100 + SETTLE + W - 1
-    assert record["ratio"] == pytest.approx(0.60) and record["baseline"] == pytest.approx(0.36)
+    assert record["ratio"] == pytest.approx(worse) and record["baseline"] == pytest.approx(0.36)
     assert record["threshold"] == pytest.approx(0.36 * 1.25 + 0.02)
+
+
+@pytest.mark.parametrize("ratio", [0.5, 0.6, 0.8, 2.0])
+def test_a_stretch_is_judged_before_its_window_fills_with_widened_margins(ratio):
+    g = _guard()
+    _feed(g, 100, 0.36, in_force=False)
+    events = _feed(g, 100, ratio, in_force=True, start=100)
+    first = math.ceil(W / EARLY_FROM)
+    n = next(n for n in range(first, W + 1)
+             if ratio > (_early_limit(0.36, n) if n < W else 0.36 * 1.25 + 0.02))
+    assert events.index(TRIP) == SETTLE + n - 1
+    assert g.report()["trips"][0]["threshold"] == pytest.approx(
+        _early_limit(0.36, n) if n < W else 0.36 * 1.25 + 0.02)
 
 
 def test_a_window_within_the_margins_never_trips():
@@ -71,7 +93,8 @@ def test_trips_in_a_row_lengthen_the_hold_up_to_a_bound():
     _feed(g, 100, 0.36, in_force=False)
     holds, version = [], 1
     for _ in range(9):
-        _feed(g, SETTLE + W, 0.9, in_force=True, version=version)
+        while g.observe(0.9, 1.0, True, version, 0) != TRIP:
+            pass
         version += 1
         held = 1
         while g.observe(0.36, 1.0, True, version, 0) != RELEASE:  # a newer version at once

@@ -17,7 +17,10 @@ sources, and costs on actor slots and classical slots under the same weights do 
 - **Fast tier**: the relative tracking error R = Σ c_k / Σ ℓ_k of the last ``window`` steps
   under the actor, ℓ_k = λ Σ_i |r_k,i| the cost of not moving at all, against the same ratio R_c
   of the classical controller alone (exponentially weighted over ``BASE_MEMORY`` windows; armed
-  once it holds ``window`` steps). Trip when R > R_c (1 + ``margin``) + ``margin_abs``.
+  once it holds ``window`` steps). Trip when R > R_c (1 + ``margin``) + ``margin_abs``. While
+  a stretch has run n < ``window`` steps (from ``1 / EARLY_FROM`` of the window on), R over
+  those n is judged with both margins widened by sqrt(window / n): a failed return is stopped
+  after tens of steps, not a full window (the controllers' own costs replayed trip it 0 times).
 - **No-regression tier**: the classical controller's cost is kept per amplitude draw (the
   reference's discrete amplitudes, 13 by default; exponentially weighted over ``KEY_MEMORY``
   of its steps at that amplitude, known once it holds ``window`` of them, at most half that
@@ -69,6 +72,7 @@ KEY_MEMORY = 1000  # the cost per amplitude forgets with a memory of this many o
 MAX_BACKOFF = 64  # the hold grows with each trip in a row up to this factor
 BACKOFF_GROWTH = 4  # by this factor per trip in a row
 JUDGE_FROM = 20  # the no-regression tier judges from 1 / this of its window on
+EARLY_FROM = 8  # the fast tier judges a stretch's first steps from 1 / this of its window on
 ALLOW_MARGIN = 0.5  # the no-regression tier's margin over the learning allowance
 AUDIT_BAND = 0.25  # no audit while the actor's ratio is this far below the baseline
 MAX_RECORDS = 32  # trips recorded (the first ones; all are counted)
@@ -224,6 +228,11 @@ class Guard:
         if n == self._clean_steps:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
         if n < self.window:
+            if self.armed and EARLY_FROM * n >= self.window:  # a stretch's first steps
+                widen = math.sqrt(self.window / n)
+                limit = self._base_ratio * (1.0 + self.margin * widen) + self.margin_abs * widen
+                if fast.sum_cost > limit * fast.sum_level:
+                    return self._trip(version, step, FAST, fast.ratio(), limit)
             return NONE
         if not self.armed:
             self.holding = self.probing = True
