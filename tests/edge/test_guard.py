@@ -349,7 +349,7 @@ def test_the_node_gives_its_guard_the_configured_allowance(cfg):
 
 
 @pytest.mark.parametrize("kind", [5.0, -5.0, "alt"])
-def test_saturating_weights_go_classical_within_500_steps(cfg, kind):
+def test_saturating_weights_go_classical_before_a_full_window(cfg, kind):
     node, plant, phi = _node_and_plant(cfg)
     phi = _loop(node, plant, 0, 600, phi)  # the classical controller measured
     node.offer_weights(_blob(node.shape, kind), 1)
@@ -357,7 +357,8 @@ def test_saturating_weights_go_classical_within_500_steps(cfg, kind):
         phi = _loop(node, plant, k, 1, phi)
         if node.counters.guard_trips:
             break
-    assert node.counters.guard_trips == 1 and k - 600 < 500
+    # the settle and a full window are 250 steps: the early verdict stops them sooner
+    assert node.counters.guard_trips == 1 and k - 600 < cfg.edge.guard_settle_steps + 150
     assert node.mode == "classical-only" and node.guard.condemned == 1
     (trip,) = node.report()["guard"]["trips"]
     assert trip["version"] == 1 and trip["ratio"] > trip["threshold"]
