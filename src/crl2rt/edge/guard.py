@@ -19,7 +19,7 @@ sources, and costs on actor slots and classical slots under the same weights do 
   of the classical controller alone (exponentially weighted over ``BASE_MEMORY`` windows; armed
   once it holds ``window`` steps). Trip when R > R_c (1 + ``margin``) + ``margin_abs``. While
   a stretch has run n < ``window`` steps (from ``1 / EARLY_FROM`` of the window on), R over
-  those n is judged with both margins widened by sqrt(window / n): a failed return is stopped
+  those n is judged with both margins widened by sqrt(window / n): a clearly bad return stops
   after tens of steps, not a full window (the controllers' own costs replayed trip it 0 times).
 - **No-regression tier**: the classical controller's cost is kept per amplitude draw (the
   reference's discrete amplitudes, 13 by default; exponentially weighted over ``KEY_MEMORY``
