@@ -3,8 +3,9 @@ an actor had run them, so every trip is a false one (docs/journal/2026-12-17.md,
 
 Per setting WINDOW:MARGIN:EVERY:STEPS (the no-regression window and margin, the audit interval
 and length): the no-regression trips per controller over 6 conditions x seeds 0-1 and the
-fraction of the lives held; ``--blocks`` prints R per 250-step block of one cell instead, and
-per 500-step block the hold's amplitude, the cost per step and R.
+fraction of the lives held, and the fast tier's false trips beside; ``--blocks`` prints R per
+250-step block of one cell instead, and per 500-step block the hold's amplitude, the cost per
+step and R.
 
     .venv/bin/python scripts/guard_replay.py 2000:0.05:8000:1000 [--steps 20000]
     .venv/bin/python scripts/guard_replay.py --blocks mrac load2-20hz 1
@@ -80,12 +81,13 @@ def main() -> None:
              for k in ("pid", "apid", "mrac") for c in CONDITIONS for s in (0, 1)}
     for text in args.settings:
         setting = tuple(map(float, text.split(":")))
-        trips, held = {}, {}
+        trips, fast, held = {}, {}, {}
         for (controller, *_), life in lives.items():
             g = replay(*life, setting)
             trips[controller] = trips.get(controller, 0) + g.regressions
+            fast[controller] = fast.get(controller, 0) + g.trips - g.regressions
             held[controller] = held.get(controller, 0) + g.held_steps / args.steps / 12
-        print(f"{text}: false trips per 12 lives {trips}, held "
+        print(f"{text}: false trips per 12 lives {trips} (fast tier {fast}), held "
               f"{ {k: round(v, 3) for k, v in held.items()} }", flush=True)
 
 

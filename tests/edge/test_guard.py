@@ -40,6 +40,9 @@ def _feed(g: Guard, n: int, ratio: float, in_force: bool, version: int = 1, star
     return [g.observe(ratio, 1.0, in_force, version, start + k, key) for k in range(n)]
 
 
+FULL_LIMIT = 0.36 * 1.25 + 0.02  # _guard()'s threshold over a full window, baseline 0.36
+
+
 def _early_limit(base: float, n: int) -> float:
     widen = math.sqrt(W / n)
     return base * (1.0 + 0.25 * widen) + 0.02 * widen
@@ -55,7 +58,7 @@ def test_a_window_clearly_worse_than_classical_trips_after_settle_plus_window():
     (record,) = g.report()["trips"]
     assert record["version"] == 3 and record["step"] == 100 + SETTLE + W - 1
     assert record["ratio"] == pytest.approx(worse) and record["baseline"] == pytest.approx(0.36)
-    assert record["threshold"] == pytest.approx(0.36 * 1.25 + 0.02)
+    assert record["threshold"] == pytest.approx(FULL_LIMIT)
 
 
 @pytest.mark.parametrize("ratio", [0.5, 0.6, 0.8, 2.0])
@@ -65,10 +68,10 @@ def test_a_stretch_is_judged_before_its_window_fills_with_widened_margins(ratio)
     events = _feed(g, 100, ratio, in_force=True, start=100)
     first = math.ceil(W / EARLY_FROM)
     n = next(n for n in range(first, W + 1)
-             if ratio > (_early_limit(0.36, n) if n < W else 0.36 * 1.25 + 0.02))
+             if ratio > (_early_limit(0.36, n) if n < W else FULL_LIMIT))
     assert events.index(TRIP) == SETTLE + n - 1
     assert g.report()["trips"][0]["threshold"] == pytest.approx(
-        _early_limit(0.36, n) if n < W else 0.36 * 1.25 + 0.02)
+        _early_limit(0.36, n) if n < W else FULL_LIMIT)
 
 
 def test_a_window_within_the_margins_never_trips():

@@ -211,7 +211,7 @@ class Guard:
         if self.base_steps >= self.window:
             self.armed = True
             self._base_ratio = self.baseline
-            self.threshold = self._base_ratio * (1.0 + self.margin) + self.margin_abs
+            self.threshold = self._fast_limit(1.0)
 
     def _actor_step(self, cost: float, level: float, version: int, step: int, key: int) -> int:
         fast, slow = self._fast, self._slow
@@ -229,8 +229,7 @@ class Guard:
             self.streak = 0  # a clean run: the next trip holds for ``hold`` again
         if n < self.window:
             if self.armed and EARLY_FROM * n >= self.window:  # a stretch's first steps
-                widen = math.sqrt(self.window / n)
-                limit = self._base_ratio * (1.0 + self.margin * widen) + self.margin_abs * widen
+                limit = self._fast_limit(math.sqrt(self.window / n))
                 if fast.sum_cost > limit * fast.sum_level:
                     return self._trip(version, step, FAST, fast.ratio(), limit)
             return NONE
@@ -279,6 +278,10 @@ class Guard:
             return 0.0 < slow.sum_cost <= (1.0 - AUDIT_BAND) * slow.sum_level
         fast = self._fast
         return fast.sum_cost <= self._base_ratio * (1.0 - AUDIT_BAND) * fast.sum_level
+
+    def _fast_limit(self, widen: float) -> float:
+        """The fast tier's threshold on R, both margins widened by ``widen`` (1: a full window)."""
+        return self._base_ratio * (1.0 + self.margin * widen) + self.margin_abs * widen
 
     def _end_probe(self, version: int, step: int) -> int:
         self.probing = False
