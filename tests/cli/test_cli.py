@@ -16,7 +16,8 @@ from crl2rt.cli.main import main
 
 @pytest.mark.parametrize("argv", [["--help"], ["baselines", "--help"], ["bench", "plant", "--help"],
                                   ["bench", "edge", "--help"], ["bench", "trainer", "--help"],
-                                  ["bench", "wire", "--help"], ["run", "--help"], ["demo", "--help"],
+                                  ["bench", "wire", "--help"], ["bench", "cell", "--help"],
+                                  ["run", "--help"], ["demo", "--help"],
                                   ["fuzz", "--help"], ["experiment", "--help"], ["soak", "--help"]])
 def test_help_exits_zero(argv, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -133,6 +134,17 @@ def test_role_command_bad_scheduling_is_a_clear_error(capsys):
     assert exc.value.code == 2 and "CPU list" in capsys.readouterr().err
     assert roles.plant_main(["--bind", "127.0.0.1:0", "--rt-priority", "120"]) == 2
     assert "1-99" in capsys.readouterr().err
+
+
+def test_bench_cell_splits_the_wall_time_and_sets_it_against_the_floors(capsys):
+    pytest.importorskip("torch")
+    assert main(["bench", "cell", "--steps", "2400", "--preset", "quick", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["updates"] > 0 and set(r["spent_s"]) == {"plant", "edge", "cloud", "train", "rest"}
+    assert sum(r["spent_s"].values()) == pytest.approx(r["wall_s"])
+    floors = r["floor_s"]
+    assert r["vs_floor"] == pytest.approx(r["wall_s"] / sum(floors.values()))
+    assert r["train_vs_floor"] == pytest.approx(r["spent_s"]["train"] / floors["train"])
 
 
 def test_bench_trainer_json(capsys):

@@ -46,6 +46,19 @@ def test_replay_batches_hold_state_and_action_together_contiguous(cfg):
     assert torch.equal(b["a2"][:, 0], torch.from_numpy(values)[k + 1])
 
 
+def test_replay_stores_a_tuple_rounded_to_float32_as_torch_rounds_it(cfg):
+    buf = ReplayBuffer(4, cfg.task.state_dim, torch.device("cpu"))
+    lay = buf.layout
+    rows = [_row(lay, k, 0.1 + k / 3) for k in (0, 1)]
+    rng = np.random.default_rng(1)
+    for row in rows:
+        row[lay.state] = rng.normal(0, 1e3, len(row[lay.state])) / 7
+    buf.observe(rows[0])
+    buf.observe(rows[1])
+    expected = torch.from_numpy(np.stack(rows)).to(torch.float32)
+    assert torch.equal(buf.state_dict()["rows"][0], expected)
+
+
 def test_replay_breaks_chains_at_gaps_and_after_damage(cfg):
     buf = ReplayBuffer(10, cfg.task.state_dim, torch.device("cpu"))
     lay = buf.layout

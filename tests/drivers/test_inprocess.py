@@ -48,6 +48,18 @@ def test_crl2rt_run_is_deterministic_and_interleaves(cfg):
     assert np.all(a.sources[after & odd] != 0) and np.all(a.sources[installed & ~odd] == 0)
 
 
+def test_the_driver_times_where_a_run_goes_without_changing_it(cfg):
+    import time
+
+    small = cfg.replace(**SMALL, **{"edge.guard_window_steps": 0})
+    plain = inprocess.run(small, "pid", 600, device="cpu")
+    timed = inprocess.run(small, "pid", 600, device="cpu", clock_ns=time.perf_counter_ns)
+    assert np.array_equal(plain.costs, timed.costs) and plain.updates == timed.updates
+    spent = timed.wire["spent_s"]
+    assert set(spent) == {"plant", "edge", "cloud", "train"}
+    assert all(v > 0 for v in spent.values()) and not any(plain.wire["spent_s"].values())
+
+
 def test_both_modes_see_the_same_reference(cfg):
     # without the TICP gain, the two modes are the same loop until the first weights arrive
     small = cfg.replace(**SMALL, **{"edge.ticp": 0.0})

@@ -1,4 +1,5 @@
-"""``crl2rt bench plant|edge|trainer``: benchmarks, each a ratio against a baseline in the same run."""
+"""``crl2rt bench plant|edge|trainer|wire|cell``: benchmarks, each a ratio against a baseline in the
+same run."""
 
 from __future__ import annotations
 
@@ -124,6 +125,33 @@ def cmd_bench_wire(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_cell(args: argparse.Namespace) -> int:
+    require_torch("crl2rt bench cell")
+    from crl2rt.bench import cell
+
+    with progress_bar(args.steps, "bench cell", "step", disable=args.json or args.quiet) as bar:
+        report = cell.run(args.steps, args.condition, args.controller, args.preset,
+                          progress=bar.update)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"A CRL2RT cell of the {report['preset']} preset, {report['controller']} on "
+          f"{report['condition']}: {report['steps']} steps, {report['updates']} learner updates, "
+          f"{report['wall_s']:.1f} s ({report['us_per_step']:.0f} µs a step)")
+    print(f"{'part':<7} {'seconds':>8} {'share':>6} {'floor s':>8} {'vs floor':>8}")
+    for part, spent in report["spent_s"].items():
+        floor = report["floor_s"].get(part)
+        ratio = report.get(f"{part}_vs_floor")
+        print(f"{part:<7} {spent:8.2f} {100 * report['share'][part]:5.1f}% "
+              f"{floor if floor is not None else float('nan'):8.2f} "
+              f"{ratio if ratio is not None else float('nan'):8.2f}")
+    per = report["floor_per"]
+    print(f"wall / floors = {report['vs_floor']:.2f} (floors: edge step {per['edge'] * 1e6:.1f} µs, "
+          f"plant step {per['plant'] * 1e6:.1f} µs, learner update {per['train'] * 1e3:.2f} ms, "
+          "medians of experiment/speed.py before and after; rest: the driver and the timers)")
+    return 0
+
+
 def add_parser(sub) -> None:
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="WHAT")
@@ -163,3 +191,15 @@ def add_parser(sub) -> None:
                     "is allowed, else default)")
     bw.add_argument("--json", action="store_true", help="print the report as JSON")
     bw.set_defaults(func=cmd_bench_wire)
+    bc = bench_sub.add_parser("cell", help="a CRL2RT cell's wall time by part, against the floors")
+    bc.add_argument("--steps", type=positive(int), default=16_000,
+                    help="control steps of the life (default 16000)")
+    bc.add_argument("--preset", choices=("quick", "paper"), default="paper",
+                    help="the preset whose config the cell takes (default paper)")
+    bc.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                    help="operating condition (default load1-60hz)")
+    bc.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                    help="classical controller (default pid)")
+    bc.add_argument("--json", action="store_true", help="print the report as JSON")
+    bc.add_argument("--quiet", action="store_true", help="no progress bar")
+    bc.set_defaults(func=cmd_bench_cell)

@@ -27,6 +27,9 @@ class ReplayBuffer:
         self.device = device
         w = self.layout.width
         self._rows = torch.zeros((capacity, 2, w), dtype=torch.float32, device=device)
+        # on the CPU a tuple is written through a NumPy view of the ring (float64 to float32 as
+        # astype rounds), without building tensors per row
+        self._ring = self._rows.numpy() if self._rows.device.type == "cpu" else None
         self.size = 0
         self.head = 0
         self.added = 0
@@ -47,8 +50,13 @@ class ReplayBuffer:
         made = False
         if (self._has_prev and row[tr.STEP] == self._prev[tr.STEP] + 1
                 and not self._prev[tr.DAMAGE]):
-            pair = torch.from_numpy(np.stack((self._prev, row)).astype(np.float32))
-            self._rows[self.head] = pair.to(self.device)
+            ring = self._ring
+            if ring is not None:
+                ring[self.head, 0] = self._prev
+                ring[self.head, 1] = row
+            else:
+                pair = torch.from_numpy(np.stack((self._prev, row)).astype(np.float32))
+                self._rows[self.head] = pair.to(self.device)
             self.head = (self.head + 1) % self.capacity
             self.size = min(self.size + 1, self.capacity)
             self.added += 1

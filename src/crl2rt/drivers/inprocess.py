@@ -7,7 +7,9 @@ moves the clock only when somebody waits: in ``lockstep`` and ``sync`` to the pl
 (step k at k·dt) as the plant steps, in ``realtime`` on the plant's ticks, and otherwise to the
 next timer. Nothing here decides what a role does: that is the cores' (roles/). ``run`` is
 ``crl2rt run`` and the experiment matrix: deterministic for a seed on one kind of CPU, and in
-``sync`` equal, step for step, to the three processes over UDP (tests/drivers/).
+``sync`` equal, step for step, to the three processes over UDP (tests/drivers/). Given a
+``clock_ns``, the network adds up the time each core spends on its datagrams and the cloud on
+its updates (``spent_ns``: ``crl2rt bench cell``); the driver reads that clock, the cores never.
 """
 
 from __future__ import annotations
@@ -32,8 +34,13 @@ TICK_S = 1e-6  # the clock's least step, when a timer fell due and nothing else 
 class Network:
     """Cores by address, the datagrams between them, and the manual clock ``now``."""
 
-    def __init__(self, cores: dict[tuple[str, int], Any], plant_time: float | None = None) -> None:
+    def __init__(self, cores: dict[tuple[str, int], Any], plant_time: float | None = None,
+                 clock_ns=None) -> None:
         self.cores = cores
+        self.clock_ns = clock_ns
+        names = {PLANT: "plant", EDGE: "edge", CLOUD: "cloud"}
+        self.spent_ns = {name: 0 for name in (*names.values(), "train")}
+        self._name = names
         self.queue: deque[tuple[bytes, tuple, tuple]] = deque()
         self.now = 0.0
         self.plant_time = plant_time  # dt: the clock follows the plant's steps (lockstep, sync)
@@ -55,17 +62,28 @@ class Network:
             if core is None or core.finished:
                 self.undeliverable += 1
                 continue
-            core.receive_datagram(data, src, self.now)
+            if self.clock_ns is None:
+                core.receive_datagram(data, src, self.now)
+            else:
+                t0 = self.clock_ns()
+                core.receive_datagram(data, src, self.now)
+                self.spent_ns[self._name[dst]] += self.clock_ns() - t0
             self.collect(dst)
             for trainer in self.trainers:
                 while trainer.training_due and not trainer.finished:
-                    trainer.train(1 << 30, self.now)
-                    self.collect(CLOUD)
+                    self._train(trainer)
             if plant is not None and self.plant_time is not None:
                 t = plant.k * self.plant_time
                 if t > self.now:
                     self.now = t
                     self.fire()
+
+    def _train(self, trainer) -> None:
+        t0 = self.clock_ns() if self.clock_ns is not None else 0
+        trainer.train(1 << 30, self.now)
+        if self.clock_ns is not None:
+            self.spent_ns["train"] += self.clock_ns() - t0
+        self.collect(CLOUD)
 
     def fire(self) -> bool:
         """Handle every timer due by ``now``; True if any was."""
@@ -101,7 +119,8 @@ class Stack:
 
     def __init__(self, cfg: Config, steps: int, *, pacing: str = "sync",
                  classical_only: bool = False, learner=None, faults: FaultSpec | None = None,
-                 fault_seed: int = 0, integrator: str | None = None, key: bytes | None = None) -> None:
+                 fault_seed: int = 0, integrator: str | None = None, key: bytes | None = None,
+                 clock_ns=None) -> None:
         h = cfg.hash()
 
         def links(role: str, peers: tuple[str, ...], paced: bool = True) -> Links:
@@ -116,7 +135,7 @@ class Stack:
         if learner is not None:
             self.cloud = CloudCore(cfg, links("cloud", ("edge",), paced=False), learner)
             cores[CLOUD] = self.cloud
-        self.net = Network(cores, None if pacing == "realtime" else cfg.sim.dt)
+        self.net = Network(cores, None if pacing == "realtime" else cfg.sim.dt, clock_ns)
 
     def run_until(self, done) -> None:
         with realtime_loop(freeze_gc=False):
@@ -126,9 +145,10 @@ class Stack:
 def run(cfg: Config, controller: str, steps: int, *, pacing: str = "sync",
         classical_only: bool = False, device: str | None = None, learner=None,
         faults: FaultSpec | None = None, fault_seed: int = 0, integrator: str | None = None,
-        key: bytes | None = None, progress=None) -> RunLog:
+        key: bytes | None = None, progress=None, clock_ns=None) -> RunLog:
     """``steps`` plant steps of ``controller`` (with the learner unless ``classical_only``)
-    through the three role cores; ``progress(n, info)`` every 1000 steps."""
+    through the three role cores; ``progress(n, info)`` every 1000 steps; with ``clock_ns``
+    the log's ``wire["spent_s"]`` says where the time went."""
     cfg = cfg.for_controller(controller)
     if learner is not None and learner.cfg.edge.controller != controller:
         raise ValueError(f"the learner was made for {learner.cfg.edge.controller!r}, "
@@ -138,7 +158,8 @@ def run(cfg: Config, controller: str, steps: int, *, pacing: str = "sync",
 
         learner = Learner(cfg, device)
     stack = Stack(cfg, steps, pacing=pacing, classical_only=classical_only, learner=learner,
-                  faults=faults, fault_seed=fault_seed, integrator=integrator, key=key)
+                  faults=faults, fault_seed=fault_seed, integrator=integrator, key=key,
+                  clock_ns=clock_ns)
     plant, edge = stack.plant, stack.edge
     shown = [0]
 
@@ -177,6 +198,7 @@ def _runlog(cfg, controller, classical_only, pacing, plant, edge, cloud, net) ->
     edge_report = edge.report(now)
     cores = {"plant": plant, "edge": edge, "cloud": cloud}
     wire = {"sim_time_s": now, "undeliverable": net.undeliverable,
+            "spent_s": {k: v * 1e-9 for k, v in net.spent_ns.items()},
             "plant": {k: v for k, v in plant.report(now).items() if k != "links"},
             "rows": {**edge_report["rows"], "sent": edge.transitions_sent,  # by the edge, and
                      "received": cloud.rows_in if cloud is not None else 0},  # by the cloud
