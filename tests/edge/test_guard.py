@@ -15,7 +15,6 @@ from crl2rt.edge.guard import (
     AUDIT,
     BACKOFF_GROWTH,
     EARLY_FROM,
-    MAX_BACKOFF,
     MAX_RECORDS,
     NONE,
     PROBE,
@@ -91,11 +90,11 @@ def test_the_hold_lasts_its_steps_and_ends_only_with_a_newer_version():
     assert events == [RELEASE] + [NONE] * (HOLD - 1) and not g.holding
 
 
-def test_trips_in_a_row_lengthen_the_hold_up_to_a_bound():
+def test_trips_in_a_row_lengthen_the_hold_without_a_bound():
     g = _guard()
     _feed(g, 100, 0.36, in_force=False)
     holds, version = [], 1
-    for _ in range(9):
+    for _ in range(6):
         while g.observe(0.9, 1.0, True, version, 0) != TRIP:
             pass
         version += 1
@@ -103,8 +102,7 @@ def test_trips_in_a_row_lengthen_the_hold_up_to_a_bound():
         while g.observe(0.36, 1.0, True, version, 0) != RELEASE:  # a newer version at once
             held += 1
         holds.append(held)
-    assert holds[:3] == [HOLD, BACKOFF_GROWTH * HOLD, BACKOFF_GROWTH ** 2 * HOLD]
-    assert holds[-2:] == [MAX_BACKOFF * HOLD] * 2 and g.trips == 9
+    assert holds == [BACKOFF_GROWTH ** k * HOLD for k in range(6)] and g.trips == 6
     _feed(g, SETTLE + HOLD, 0.36, in_force=True, version=version)  # a clean run resets the streak
     assert g.streak == 0
 

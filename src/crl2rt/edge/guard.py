@@ -48,12 +48,14 @@ sources, and costs on actor slots and classical slots under the same weights do 
 - Either tier's window starts ``settle`` steps after a change between actor and classical, so
   neither charges the other's transient. A trip condemns the versions up to the one in force
   and holds the actor off for ``hold`` steps and until a newer version is installed; the hold
-  is ``BACKOFF_GROWTH`` times longer on each trip in a row, at most ``MAX_BACKOFF`` times (a
-  failed return costs 100-250 steps at 1.6-5x the classical cost, so returns after failures
-  are made rare fast); the streak ends once the actor has run 2 ``regress_window`` steps, at
-  least ``hold``, without a trip. Each trip is recorded with its tier (for the no-regression
-  tier, ``ratio`` and ``threshold`` are relative to the classical controller's expected cost,
-  1 = the same).
+  is ``BACKOFF_GROWTH`` times longer on each trip in a row, without a bound. A failed return
+  costs hundreds of steps at 1.6-5x the classical cost; under a bound the returns would come
+  at a fixed rate and cost a fixed share of the life (at 64x, 0.7-1.7 % of MRAC's cost per
+  return at the paper preset's load2-20hz), unbounded a life of n steps has about
+  log4(n / hold) of them and their share goes to zero. The streak ends once the actor has run
+  2 ``regress_window`` steps, at least ``hold``, without a trip. Each trip is recorded with
+  its tier (for the no-regression tier, ``ratio`` and ``threshold`` are relative to the
+  classical controller's expected cost, 1 = the same).
 - **Probe**: an actor window full before any baseline (weights from the first steps) holds the
   actor off until the baseline is armed, then judges that window: a trip, or the actor back.
 """
@@ -69,8 +71,8 @@ NONE, PROBE, TRIP, RELEASE, AUDIT = 0, 1, 2, 3, 4  # what ``observe`` did
 FAST, REGRESS = 0, 1  # the tier of a trip
 BASE_MEMORY = 8  # the baseline forgets with a memory of this many windows of classical steps
 KEY_MEMORY = 1000  # the cost per amplitude forgets with a memory of this many of its steps
-MAX_BACKOFF = 64  # the hold grows with each trip in a row up to this factor
-BACKOFF_GROWTH = 4  # by this factor per trip in a row
+BACKOFF_GROWTH = 4  # the hold grows by this factor per trip in a row
+MAX_STREAK = 16  # trips in a row beyond which it stops growing: 4^15 holds outlast any life
 JUDGE_FROM = 20  # the no-regression tier judges from 1 / this of its window on
 EARLY_FROM = 8  # the fast tier judges a stretch's first steps from 1 / this of its window on
 ALLOW_MARGIN = 0.5  # the no-regression tier's margin over the learning allowance
@@ -297,7 +299,7 @@ class Guard:
         self.condemned = max(self.condemned, version)
         self.streak += 1
         self.holding = True
-        self._hold_left = self.hold * min(MAX_BACKOFF, BACKOFF_GROWTH ** min(self.streak - 1, 15))
+        self._hold_left = self.hold * BACKOFF_GROWTH ** (min(self.streak, MAX_STREAK) - 1)
         return TRIP
 
     def _clear_windows(self) -> None:
