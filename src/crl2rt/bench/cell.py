@@ -5,7 +5,7 @@ process, ``sync`` pacing, as ``crl2rt experiment`` runs it), its time split by t
 (drivers/inprocess.py, ``clock_ns``): the plant core's datagrams (integration included), the
 edge core's, the cloud core's (the rows in) and the learner's updates; the rest is the driver
 and the timers. The floors, measured in the same run by experiment/speed.py before and after the
-life (the medians of both): the bare edge step (classical only), plant step and learner update,
+life (the mean of the two medians): the bare edge step (classical only), plant step and learner update,
 times the life's steps and updates. ``vs_floor`` = wall / the floors' sum: what the role cores,
 the wire and the driver cost above the compute a cell cannot avoid; per part, ``<part>_vs_floor``.
 """
@@ -20,7 +20,7 @@ from crl2rt.experiment.speed import measure
 
 
 def _floors(first: dict, second: dict) -> dict[str, float]:
-    """Medians of the two speed measurements, in seconds per step or update."""
+    """The mean of the two speed measurements' medians, in seconds per step or update."""
     def mid(key: str, scale: float) -> float:
         return (first[key] + second[key]) / 2 * scale
 

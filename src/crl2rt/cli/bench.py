@@ -148,7 +148,8 @@ def cmd_bench_cell(args: argparse.Namespace) -> int:
     per = report["floor_per"]
     print(f"wall / floors = {report['vs_floor']:.2f} (floors: edge step {per['edge'] * 1e6:.1f} µs, "
           f"plant step {per['plant'] * 1e6:.1f} µs, learner update {per['train'] * 1e3:.2f} ms, "
-          "medians of experiment/speed.py before and after; rest: the driver and the timers)")
+          "the mean of experiment/speed.py's medians before and after; rest: the driver and the "
+          "timers)")
     return 0
 
 
