@@ -153,6 +153,15 @@ def cmd_bench_cell(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_life_options(parser, controller_help: str) -> None:
+    """--condition, --controller, --json, --quiet: the options of a bench that runs one life."""
+    parser.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
+                        help="operating condition (default load1-60hz)")
+    parser.add_argument("--controller", choices=CONTROLLERS, default="pid", help=controller_help)
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def add_parser(sub) -> None:
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="WHAT")
@@ -169,12 +178,7 @@ def add_parser(sub) -> None:
     be = bench_sub.add_parser("edge", help="edge node per-stage latency; NumPy vs torch actor")
     be.add_argument("--steps", type=positive(int), default=40_000,
                     help="closed-loop control steps (default 40000 = 20 s of plant time)")
-    be.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
-                    help="operating condition (default load1-60hz)")
-    be.add_argument("--controller", choices=CONTROLLERS, default="pid",
-                    help="classical controller in the interleave (default pid)")
-    be.add_argument("--json", action="store_true", help="print the report as JSON")
-    be.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_life_options(be, "classical controller in the interleave (default pid)")
     be.set_defaults(func=cmd_bench_edge)
     bt = bench_sub.add_parser("trainer", help="learner updates per second on CPU (and CUDA)")
     bt.add_argument("--updates", type=positive(int), default=300, help="timed updates (default 300)")
@@ -197,10 +201,5 @@ def add_parser(sub) -> None:
                     help="control steps of the life (default 16000)")
     bc.add_argument("--preset", choices=("quick", "paper"), default="paper",
                     help="the preset whose config the cell takes (default paper)")
-    bc.add_argument("--condition", choices=CONDITIONS, default="load1-60hz",
-                    help="operating condition (default load1-60hz)")
-    bc.add_argument("--controller", choices=CONTROLLERS, default="pid",
-                    help="classical controller (default pid)")
-    bc.add_argument("--json", action="store_true", help="print the report as JSON")
-    bc.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_life_options(bc, "classical controller (default pid)")
     bc.set_defaults(func=cmd_bench_cell)
