@@ -65,7 +65,8 @@ def cost_figure(cost, source, version, title: str = "", baseline=None) -> Figure
         drawn.append("classical alone")
     for i, name, color in ((tr.SOURCE_CLASSICAL, "classical", "tab:blue"),
                            (tr.SOURCE_ACTOR, "actor", "tab:orange"),
-                           (tr.SOURCE_ALONE, "controller alone", "tab:green")):
+                           (tr.SOURCE_ALONE, "controller alone", "tab:green"),
+                           (tr.SOURCE_HELD, "held after a trip", "tab:red")):
         sel = source == i
         if sel.sum() >= window:
             ax.plot(k[sel][window - 1 :], _rolling(cost[sel], window), color=color,

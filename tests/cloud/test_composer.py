@@ -171,6 +171,21 @@ def test_abort_returns_the_best_weights_and_starts_a_phase(composer):
     assert composer.end_segment(_costs(3.0, seed=4), np.full(6, 9.0)).branch != "first"
 
 
+def test_a_trip_at_the_edge_returns_the_best_weights_and_starts_a_phase(composer):
+    _prime(composer)
+    best, phase = composer.best_theta.copy(), composer.phase
+    d = composer.trip_segment(_costs(1.2)[: L // 3])
+    assert d.branch == "tripped" and np.array_equal(d.theta, best)
+    assert composer.phase == phase + 1 and composer.counts["tripped"] == 1
+    assert composer.counts["abort"] == 0 and np.array_equal(composer.theta_start, best)
+
+
+def test_a_trip_before_any_best_returns_the_weights_the_segment_began_from(composer):
+    d = composer.trip_segment(_costs(1.2)[:10])
+    assert d.branch == "tripped" and np.array_equal(d.theta, np.ones(6))
+    assert composer.best_theta is None  # nothing was judged better yet
+
+
 def test_old_state_without_abort_counts_loads(composer, cfg):
     _prime(composer)
     state = composer.state_dict()

@@ -219,3 +219,31 @@ def test_rows_of_the_classical_controller_alone_train_the_critic_but_no_segment(
     assert learner.live_rows == 0  # not folded into the mean of the weights the edge ran
     _feed_costs(learner, [0.1] * 400, start=1000)
     assert learner.counters.segments == 1
+
+
+def test_the_first_row_of_a_hold_after_a_trip_ends_the_segment_as_tripped(cfg):
+    """Source 4: the edge's guard stopped the weights. The segment so far is judged, and the
+    weights go back to the best; the hold's further rows, and an audit's (source 3), do not."""
+    c = cfg.replace(**{"composer.segment_steps": 400})
+    learner = Learner(c, "cpu")
+    _feed_costs(learner, [0.1] * 400)  # the first segment sets the best
+    best = learner.composer.best_theta.copy()
+    _feed_costs(learner, [0.1] * 150, start=400)
+    learner._set_theta(best + 1.0)  # the weights drifted since
+    layout = learner.replay.layout
+
+    def alone(source, start, n):
+        for k in range(start, start + n):
+            row = _row(layout, k, 0.1, value=0.1)
+            row[tr.SOURCE] = source
+            learner.observe(row)
+
+    alone(tr.SOURCE_ALONE, 550, 50)  # an audit
+    assert learner.branches() == {"first": 1} and learner.counters.segment_rows == 150
+    alone(tr.SOURCE_HELD, 600, 300)
+    assert learner.branches() == {"first": 1, "tripped": 1}
+    assert learner.counters.segments == 2 and learner.counters.segment_rows == 0
+    np.testing.assert_allclose(learner._theta(), best, rtol=1e-6)
+    _feed_costs(learner, [0.1] * 100, start=900)
+    alone(tr.SOURCE_HELD, 1000, 1)  # a second trip, after 100 rows under the actor
+    assert learner.branches() == {"first": 1, "tripped": 2}

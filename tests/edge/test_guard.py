@@ -86,8 +86,9 @@ def test_the_hold_lasts_its_steps_and_ends_only_with_a_newer_version():
     _feed(g, SETTLE + W, 0.9, in_force=True, version=4)
     assert g.holding
     assert RELEASE not in _feed(g, 3 * HOLD, 0.36, in_force=True, version=4)  # no newer version
+    assert g.tripped  # the hold after a trip: the rows say so (source 4, protocol/rows.py)
     events = _feed(g, HOLD, 0.36, in_force=True, version=5)
-    assert events == [RELEASE] + [NONE] * (HOLD - 1) and not g.holding
+    assert events == [RELEASE] + [NONE] * (HOLD - 1) and not g.holding and not g.tripped
 
 
 def test_trips_in_a_row_lengthen_the_hold_without_a_bound():
@@ -231,6 +232,7 @@ def test_audits_measure_the_classical_controller_again_and_give_the_actor_back()
     _feed(g, 100, 0.36, in_force=False)
     events = _feed(g, SETTLE + SLOW, 0.36, in_force=True)
     assert events[-1] == AUDIT and g.holding and g.audits == 1  # the first once the window filled
+    assert not g.tripped  # an audit's hold is no verdict on the weights
     held = _feed(g, SETTLE + AUDIT_STEPS, 0.30, in_force=True)  # the same version: no trip owed
     assert held[-1] == RELEASE and not g.holding and g.trips == 0
     assert g.baseline < 0.36  # the classical controller got better: the baseline follows
@@ -365,7 +367,7 @@ def test_saturating_weights_go_classical_before_a_full_window(cfg, kind):
     assert trip["version"] == 1 and trip["ratio"] > trip["threshold"]
     acted = node.counters.actor
     _loop(node, plant, k + 1, 200, phi)
-    assert node.counters.actor == acted and node.transition[tr.SOURCE] == tr.SOURCE_ALONE
+    assert node.counters.actor == acted and node.transition[tr.SOURCE] == tr.SOURCE_HELD
 
 
 def test_a_trip_gives_the_controller_back_what_it_had_adapted_alone(cfg):

@@ -37,7 +37,7 @@ def test_vectors_encode_byte_for_byte():
                        chunks.split(b"CRLW-demo-blob", 4, 8)[1]) == _vec("weights_chunk")
     assert wire.encode(wire.MsgType.BATCH_ACK, 9, 2.5,
                        messages.encode_batch_ack(5, 4)) == _vec("batch_ack")
-    hello = {"protocol": 4, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
+    hello = {"protocol": wire.VERSION, "role": "edge", "config_hash": "0123456789abcdef", "name": "e",
              "session": 1234567890123, "pacing": "sync"}
     assert wire.encode(wire.MsgType.HELLO, 1, 0.0, messages.encode_cold(hello)) == _vec("hello")
 

@@ -31,6 +31,10 @@ Our reading (docs/learning.md), cost minimised throughout:
   weights then costs a fraction of a segment instead of the whole of it. With
   ``abort_margin_fraction`` f the margin is that of a mean over f L steps and, for a mean over
   n, scales as sqrt(f L / n): the same number of noise deviations at every check.
+- **tripped** (ours): the edge's guard stopped the segment's weights (its rows turn to source 4,
+  protocol/rows.py): the segment ends there as an abort does, back to the best weights (before
+  the first segment's end, the weights it started from), new phase. The edge returns only with
+  a newer version, so its next trial is of the best weights, not of the drift that failed.
 - **level** (ours): every statistic is judged divided by level^p, level the mean over the
   segment of the reference's own cost lambda sum |r_k| and p = ``level_exponent`` (set by the
   learner: 1, or fitted online, cloud/difficulty.py), so that a segment that drew small
@@ -47,7 +51,8 @@ import numpy as np
 
 from crl2rt.config import ComposerConfig
 
-BRANCHES = ("first", "improved", "reset", "accept", "partial", "slow", "explore", "abort")
+BRANCHES = ("first", "improved", "reset", "accept", "partial", "slow", "explore", "abort",
+            "tripped")
 
 
 @dataclass(frozen=True)
@@ -133,11 +138,21 @@ class PolicyComposer:
     def abort_segment(self, costs: np.ndarray, level: float = 1.0) -> Decision:
         """End the segment early (its first costs, their mean level): back to the best weights,
         new phase."""
+        return self._back(costs, level, "abort")
+
+    def trip_segment(self, costs: np.ndarray, level: float = 1.0) -> Decision:
+        """The edge's guard stopped the weights of this segment (its first costs, their mean
+        level): as an abort, back to the best weights (before any, the segment's start), new
+        phase."""
+        return self._back(costs, level, "tripped")
+
+    def _back(self, costs: np.ndarray, level: float, branch: str) -> Decision:
         raw = segment_stats(costs, self.gamma)
+        back = self.best_theta if self.best_theta is not None else self.theta_start
         self.j, self.phase = 0, self.phase + 1
-        self._prev, self.theta_start = (raw, level), self.best_theta.copy()
-        self.counts["abort"] += 1
-        return Decision("abort", self.best_theta.copy(), self._judged(raw, level))
+        self._prev, self.theta_start = (raw, level), back.copy()
+        self.counts[branch] += 1
+        return Decision(branch, back.copy(), self._judged(raw, level))
 
     def end_segment(self, costs: np.ndarray, theta_end: np.ndarray,
                     theta_ran: np.ndarray | None = None, level: float = 1.0) -> Decision:

@@ -5,8 +5,9 @@ target (Eq. 41-42: delta = r + gamma Q(s', a') - Q(s, a), a' the action actually
 no bootstrap past a damage), then one actor step on ``actor_batch`` (16) states minimising
 Q(s, mu(s)) (Eq. 44: cost minimised). Updates start once ``start_step`` (10) tuples exist.
 ``observe(row)`` takes every edge transition; every ``segment_steps`` rows under the actor
-(rows of the classical controller alone, source 3, train the critic but are no part of a
-segment: no weights ran there) the policy composer (Alg. 2) decides the actor weights the
+(rows of the classical controller alone, sources 3 and 4, train the critic but are no part of
+a segment: no weights ran there; the first row of a guard's hold after a trip, source 4, ends
+the segment as failed) the policy composer (Alg. 2) decides the actor weights the
 next segment starts from, judging the segment by its cost divided by the level of its
 reference (the cost of not tracking at all, lambda sum |r_k| over the segment) to the power p,
 1 or fitted online (``composer.level_rule``, cloud/difficulty.py), so that the random
@@ -96,6 +97,7 @@ class Learner:
         self.row_level = RowLevel(cfg)
         self.level_fit = LevelExponent.for_config(cfg) if cfg.composer.level_rule == "fit" else None
         self.counters = LearnerCounters()
+        self._in_hold = False  # the last row was of a guard's hold after a trip (source 4)
         self.version = 0
         self.last_losses = (float("nan"), float("nan"))
 
@@ -106,7 +108,13 @@ class Learner:
         if self.replay.observe(row):
             c.tuples += 1
         c.rows += 1
-        if row[tr.SOURCE] == tr.SOURCE_ALONE:
+        source = row[tr.SOURCE]
+        held = source == tr.SOURCE_HELD
+        if held and not self._in_hold and c.segment_rows >= 2 and self.cfg.composer.enabled:
+            # the edge's guard tripped: the weights of this segment failed there
+            self._decide(self.composer.trip_segment(*self._segment(c.segment_rows)))
+        self._in_hold = held
+        if source in tr.ALONE_SOURCES:
             return  # the classical controller alone (the guard's holds and audits): no weights ran
         cc = self.cfg.composer
         n = c.segment_rows

@@ -47,7 +47,8 @@ sources, and costs on actor slots and classical slots under the same weights do 
   ``AUDIT_BAND`` less than the classical controller at the same amplitudes.
 - Either tier's window starts ``settle`` steps after a change between actor and classical, so
   neither charges the other's transient. A trip condemns the versions up to the one in force
-  and holds the actor off for ``hold`` steps and until a newer version is installed; the hold
+  and holds the actor off (``tripped``: the node's rows say so, source 4, and the cloud's
+  composer ends its segment) for ``hold`` steps and until a newer version is installed; the hold
   is ``BACKOFF_GROWTH`` times longer on each trip in a row, without a bound. A failed return
   costs hundreds of steps at 1.6-5x the classical cost; under a bound the returns would come
   at a fixed rate and cost a fixed share of the life (at 64x, 0.7-1.7 % of MRAC's cost per
@@ -150,6 +151,7 @@ class Guard:
         self._base_ratio = 0.0
         self.holding = False
         self.probing = False
+        self.tripped = False  # holding after a trip (not for an audit, nor a probe's wait)
         self.streak = 0  # trips since an actor regime last ran ``clean`` steps
         self._regime = False  # whether the actor acted on the step before
         self._settle = 0
@@ -199,7 +201,7 @@ class Guard:
             if self.probing and self.armed:
                 return self._end_probe(version, step)
         if self.holding and self._hold_left <= 0 and not self.probing and version > self.condemned:
-            self.holding = False
+            self.holding = self.tripped = False
             return RELEASE
         return NONE
 
@@ -298,7 +300,7 @@ class Guard:
         self.trips += 1
         self.condemned = max(self.condemned, version)
         self.streak += 1
-        self.holding = True
+        self.holding = self.tripped = True
         self._hold_left = self.hold * BACKOFF_GROWTH ** (min(self.streak, MAX_STREAK) - 1)
         return TRIP
 

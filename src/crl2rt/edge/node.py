@@ -431,7 +431,8 @@ class EdgeNode:
             if installing:  # ε_TICP only with weights in force: without, the controller alone
                 alone = self.forced_classical or guard.holding
             self._classical(step_index, ref, phi, action, perturb=not alone)
-            source = tr.SOURCE_ALONE if alone else tr.SOURCE_CLASSICAL
+            source = tr.SOURCE_CLASSICAL if not alone else (
+                tr.SOURCE_HELD if guard.tripped else tr.SOURCE_ALONE)
             c.classical += 1
             t5 = timer() if timer else 0
             if timer:

@@ -6,7 +6,9 @@ One row per control step k, written by the edge node after it has chosen the act
     0      step      sensor step index k
     1      source    who acted: 0 classical (in the interleave), 1 actor, 2 classical fallback
                      for a failed actor, 3 the classical controller alone (no weights yet,
-                     forced classical-only, or the guard holding the actor off: no ε_TICP)
+                     forced classical-only, a guard audit or probe: no ε_TICP), 4 the
+                     classical controller alone while the guard holds the actor off after a
+                     trip (the cloud's composer takes the trip as a failed segment)
     2      version   actor weight version in force (0 = none yet)
     3      cost      c_k = lambda sum |E_i| at step k (Eq. 17), before the action
     4      damage    1.0 if some |E_i| exceeded the damage limit at step k
@@ -23,8 +25,9 @@ from dataclasses import dataclass
 
 STEP, SOURCE, VERSION, COST, DAMAGE = range(5)
 HEADER = 5
-SOURCE_CLASSICAL, SOURCE_ACTOR, SOURCE_FALLBACK, SOURCE_ALONE = 0, 1, 2, 3
-SOURCE_NAMES = ("classical", "actor", "fallback", "alone")
+SOURCE_CLASSICAL, SOURCE_ACTOR, SOURCE_FALLBACK, SOURCE_ALONE, SOURCE_HELD = 0, 1, 2, 3, 4
+SOURCE_NAMES = ("classical", "actor", "fallback", "alone", "held")
+ALONE_SOURCES = (SOURCE_ALONE, SOURCE_HELD)  # no weights ran
 N_ACTIONS = 4
 
 

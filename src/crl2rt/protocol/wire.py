@@ -31,7 +31,7 @@ import zlib
 from crl2rt.errors import ProtocolError
 
 MAGIC = b"CRL2"
-VERSION = 4  # 4: BATCH_ACK (sync pacing), the HELLO carries the pacing
+VERSION = 5  # 4: BATCH_ACK (sync), the HELLO carries the pacing; 5: row source 4 (held)
 # 3: SENSOR carries the action applied over the step before it
 # 2: SENSOR carries the time since the life began (1: since the run began)
 HEADER = struct.Struct("<4sBBHQdII")
