@@ -431,8 +431,10 @@ class EdgeNode:
             if installing:  # ε_TICP only with weights in force: without, the controller alone
                 alone = self.forced_classical or guard.holding
             self._classical(step_index, ref, phi, action, perturb=not alone)
-            source = tr.SOURCE_CLASSICAL if not alone else (
-                tr.SOURCE_HELD if guard.tripped else tr.SOURCE_ALONE)
+            if not alone:
+                source = tr.SOURCE_CLASSICAL
+            else:  # a hold after a trip says so: the cloud's composer ends its segment
+                source = tr.SOURCE_HELD if guard.tripped else tr.SOURCE_ALONE
             c.classical += 1
             t5 = timer() if timer else 0
             if timer:
