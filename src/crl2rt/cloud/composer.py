@@ -16,7 +16,8 @@ Our reading (docs/learning.md), cost minimised throughout:
   (ours, the default) the best becomes the row-weighted mean of the weights the segment ran
   instead, since the weights move during a segment and its Q-bar measured all of them (so does
   "first"); ``end`` is the paper's rule.
-- **reset**: N segments without improvement: back to the best weights, new phase (5-7).
+- **reset**: back to the best weights, new phase (5-7), at the end of the (N + 1)-th segment in
+  a row without improvement since the phase began (the N before it took the branches below).
 - otherwise, compared with the previous segment (lines 10-21; the branch labels decide,
   since the paper's inequalities are written for a maximised quantity):
   faster descent and no larger spread -> **accept** all updates;
@@ -34,7 +35,9 @@ Our reading (docs/learning.md), cost minimised throughout:
 - **tripped** (ours): the edge's guard stopped the segment's weights (its rows turn to source 4,
   protocol/rows.py): the segment ends there as an abort does, back to the best weights (before
   the first segment's end, the weights it started from), new phase. The edge returns only with
-  a newer version, so its next trial is of the best weights, not of the drift that failed.
+  a newer version, so its next trial is of the best weights and the learner's updates during
+  the hold (its critic learns the controller's rows there), not of the weights that failed.
+  The actor kept still through the hold did worse (docs/journal/2026-12-18.md).
 - **level** (ours): every statistic is judged divided by level^p, level the mean over the
   segment of the reference's own cost lambda sum |r_k| and p = ``level_exponent`` (set by the
   learner: 1, or fitted online, cloud/difficulty.py), so that a segment that drew small

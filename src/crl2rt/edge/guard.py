@@ -49,8 +49,9 @@ sources, and costs on actor slots and classical slots under the same weights do 
   neither charges the other's transient. A trip condemns the versions up to the one in force
   and holds the actor off (``tripped``: the node's rows say so, source 4, and the cloud's
   composer ends its segment) for ``hold`` steps and until a newer version is installed; the hold
-  is ``BACKOFF_GROWTH`` times longer on each trip in a row, without a bound. A failed return
-  costs hundreds of steps at 1.6-5x the classical cost; under a bound the returns would come
+  is ``BACKOFF_GROWTH`` times longer on each trip in a row, without a practical bound
+  (``MAX_STREAK``: 4^15 holds outlast any life). A failed return costs hundreds of steps at
+  1.6-5x the classical cost; under a bound the returns would come
   at a fixed rate and cost a fixed share of the life (at 64x, 0.7-1.7 % of MRAC's cost per
   return at the paper preset's load2-20hz), unbounded a life of n steps has about
   log4(n / hold) of them and their share goes to zero. The streak ends once the actor has run
