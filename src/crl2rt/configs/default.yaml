@@ -134,7 +134,7 @@ edge:                      # time-interleaving, Alg. 1
   guard_settle_steps: 50   # steps after a switch actor <-> classical left out of both windows [calibrated]
   guard_margin: 0.25       # relative margin over the classical ratio                         [calibrated]
   guard_margin_abs: 0.02   # absolute margin (MRAC's own windows vary 0.003-0.022 at 20 Hz)   [calibrated]
-  guard_hold_steps: 1000   # 0.5 s classical after a trip, 4x per trip in a row, unbounded  [assumed]
+  guard_hold_steps: 1000   # 0.5 s classical after a trip, 4x per trip in a row, at most 4^15x  [assumed]
   # its no-regression tier (docs/learning.md, "The no-regression guarantee"): a trip when the
   # cost of the last window under the actor exceeds the classical controller's at the same
   # amplitudes by the margin, widened as sqrt(window / n) while only n steps are in; audits

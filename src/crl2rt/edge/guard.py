@@ -50,8 +50,8 @@ sources, and costs on actor slots and classical slots under the same weights do 
   and holds the actor off (``tripped``: the node's rows say so, source 4, and the cloud's
   composer ends its segment) for ``hold`` steps and until a newer version is installed; the hold
   is ``BACKOFF_GROWTH`` times longer on each trip in a row, without a practical bound
-  (``MAX_STREAK``: 4^15 holds outlast any life). A failed return costs hundreds of steps at
-  1.6-5x the classical cost; under a bound the returns would come
+  (``MAX_STREAK``: the longest, 4^15 ``hold`` steps, outlasts any life). A failed return
+  costs hundreds of steps at 1.6-5x the classical cost; under a bound the returns would come
   at a fixed rate and cost a fixed share of the life (at 64x, 0.7-1.7 % of MRAC's cost per
   return at the paper preset's load2-20hz), unbounded a life of n steps has about
   log4(n / hold) of them and their share goes to zero. The streak ends once the actor has run
@@ -74,7 +74,7 @@ FAST, REGRESS = 0, 1  # the tier of a trip
 BASE_MEMORY = 8  # the baseline forgets with a memory of this many windows of classical steps
 KEY_MEMORY = 1000  # the cost per amplitude forgets with a memory of this many of its steps
 BACKOFF_GROWTH = 4  # the hold grows by this factor per trip in a row
-MAX_STREAK = 16  # trips in a row beyond which it stops growing: 4^15 holds outlast any life
+MAX_STREAK = 16  # trips in a row beyond which it stops growing: a hold of 4^15 x hold outlasts any life
 JUDGE_FROM = 20  # the no-regression tier judges from 1 / this of its window on
 EARLY_FROM = 8  # the fast tier judges a stretch's first steps from 1 / this of its window on
 ALLOW_MARGIN = 0.5  # the no-regression tier's margin over the learning allowance
