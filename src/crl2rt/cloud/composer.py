@@ -2,10 +2,9 @@
 
 The single life is cut into gradient-descent segments (GDS) of L = ``segment_steps`` control
 steps, grouped into dynamic descent phases (DDP) of up to N + 1 segments (N = ``max_segments``;
-see reset). At
-the end of each segment the composer sees the segment's per-step costs and the actor weights
-after the segment's gradient updates (theta_end = theta_j + sum of the segment's updates) and
-decides the weights the next segment starts from.
+see reset). At the end of each segment the composer sees the segment's per-step costs and the
+actor weights after the segment's gradient updates (theta_end = theta_j + sum of the segment's
+updates) and decides the weights the next segment starts from.
 
 Our reading (docs/learning.md), cost minimised throughout:
 
