@@ -182,10 +182,13 @@ def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     out = tmp_path / "ex"
     assert main(["experiment", "--preset", "smoke", "--conditions", "load1-60hz", "--controllers", "pid",
                  "--rl", "none", "--no-latency", "--quiet", "--out", str(out)]) == 0
-    for name in ("results.json", "results.csv", "table11.md", "report.md", "fig-pid.png"):
+    for name in ("results.json", "results.csv", "table11.md", "lives.md", "report.md", "fig-pid.png"):
         assert (out / name).exists(), name
     assert "Table 11 analog" in capsys.readouterr().out
     saved = json.loads((out / "results.json").read_text())
+    life, = saved["meta"]["lives"][0]["lives"]  # one seed: one life, its guard beside its ratio
+    assert life["seed"] == 0 and life["ratio"] > 0 and 0.0 <= life["held"] <= 1.0
+    assert f"{int(life['ratio'] <= 1.02)} of 1 lives within 1.02" in (out / "lives.md").read_text()
     assert {c["mode"] for c in saved["cells"]} == {"classical", "crl2rt"}
     assert saved["meta"]["overrides"] == {}
     speed = saved["meta"]["speed"]  # the machine's speed, beside the wall times

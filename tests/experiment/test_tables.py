@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from crl2rt.experiment import tables
@@ -52,6 +53,27 @@ def test_mrac_paper_is_compared_with_the_papers_mrac_row():
     pa, pb = TABLE11["mrac"]["load1-40hz"]
     assert by["mrac-paper"]["paper_improvement"] == pytest.approx((pa - pb) / pa)
     assert "| MRAC-PAPER | load1-40hz |" in md
+
+
+def test_lives_table_ratio_bound_and_spread_over_seeds():
+    guard = {"trips": 3, "regressions": 2, "audits": 5, "held_fraction": 0.4}
+    rows = [_row("load1-60hz", "pid", "classical", c, seed=s) for s, c in ((0, 0.2), (1, 0.1))]
+    rows += [dict(_row("load1-60hz", "pid", "crl2rt", 0.05, seed=0), guard=guard),
+             _row("load1-60hz", "pid", "crl2rt", 0.102, seed=1)]  # 1.02: at the bound, within
+    rows += [_row("load1-20hz", "apid", "classical", 0.02),
+             _row("load1-20hz", "apid", "crl2rt", 0.0206, damage=1),
+             _row("load2-20hz", "apid", "crl2rt", 0.01, seed=1)]  # no life alone on seed 1: no pair
+    md, rec = tables.lives_table(rows)
+    by = {(r["controller"], r["condition"]): r for r in rec}
+    assert set(by) == {("pid", "load1-60hz"), ("apid", "load1-20hz")}
+    pid = by[("pid", "load1-60hz")]
+    assert [v["ratio"] for v in pid["lives"]] == pytest.approx([0.25, 1.02])
+    assert pid["mean_improvement"] == pytest.approx(36.5)
+    assert pid["sd"] == pytest.approx(np.std([75.0, -2.0], ddof=1))
+    assert by[("apid", "load1-20hz")]["sd"] is None  # one seed: no spread
+    assert "0.250 · held 40 % · 3 (2) trips · 5 audits" in md
+    assert "2 of 3 lives within 1.02 of the controller alone (the largest 1.030); 1 damaged" in md
+    assert md.rstrip().endswith("in the mean over 1 cell.")
 
 
 def test_rl_table_ratio_against_the_best_crl2rt_cell():

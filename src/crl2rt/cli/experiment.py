@@ -2,10 +2,11 @@
 
 6 conditions x {PID, APID, MRAC} x {alone, inside CRL2RT} x seeds, plus TD3 and SAC on the
 preset's conditions; cells in parallel (local pool or Ray), finished cells skipped on a re-run.
-Writes to ``--out``: results.json, results.csv, table11.md, table7.md, rl.md, fig-{pid,apid,
-mrac}.png, report.md (all of them together), cells/<cell>/ (curve.npy, summary.json), and
-appends to runs.jsonl one line per invocation (start time, cells run and reused, wall time, and
-the machine's speed measured before the first cell).
+Writes to ``--out``: results.json, results.csv, table11.md, lives.md (every life against its
+controller alone, per seed), table7.md, rl.md, fig-{pid,apid,mrac}.png, report.md (all of them
+together), cells/<cell>/ (curve.npy, summary.json), and appends to runs.jsonl one line per
+invocation (start time, cells run and reused, wall time, and the machine's speed measured
+before the first cell).
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     rows = run_matrix(cells, out, args.workers, args.ray, progress=not args.quiet)
     matrix_s = time.perf_counter() - matrix_started
     t11, records = tables.table11(rows)
+    lives_md, lives = tables.lives_table(rows)
     rl_md = tables.rl_table(rows) if rl else ""
     figs = tables.figures(rows, out / "cells", out)
     t7 = ""
@@ -88,13 +90,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             "workers": args.workers or os.cpu_count(), "engine": "ray" if args.ray else "local",
             "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
             "speed": machine_speed,
-            "table11": records}
+            "table11": records, "lives": lives}
     tables.write_results(rows, out, meta)
     # every invocation's timing, kept: results.json describes only the latest, which after a
     # re-run that reuses every cell says nothing about the run that made them
     with open(out / "runs.jsonl", "a") as log:
-        log.write(json.dumps({k: v for k, v in meta.items() if k != "table11"}) + "\n")
+        log.write(json.dumps({k: v for k, v in meta.items() if k not in ("table11", "lives")}) + "\n")
     (out / "table11.md").write_text(t11)
+    (out / "lives.md").write_text(lives_md)
     if rl_md:
         (out / "rl.md").write_text(rl_md)
     met = sum(r["target_met"] for r in records)
@@ -105,6 +108,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
               f"total {meta['total_wall_s'] / 60:.1f} min on {meta['machine']}{speed_line}."
               f"\n\n## Table 11 analog (last-quarter cost)\n\n{t11}\n"
               f"Targets met: {met} of {len(records)} cells.\n\n"
+              f"## Every life against the controller alone (last-quarter cost ratio)\n\n{lives_md}\n"
               + (f"## Against off-the-shelf RL\n\n{rl_md}\n" if rl_md else "")
               + (f"## Table 7 analog (per-stage time)\n\n{t7}\n" if t7 else "")
               + "## Figures\n\n" + "".join(f"![{p.stem}]({p.name})\n" for p in figs))

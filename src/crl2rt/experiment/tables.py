@@ -1,5 +1,6 @@
-"""The matrix's outputs: results.json / results.csv, the Table 11 and Table 7 analogs (Markdown)
-and the Figs. 10-12 analogs (cost over training, one PNG per controller, six panels).
+"""The matrix's outputs: results.json / results.csv, the Table 11 and Table 7 analogs (Markdown),
+every life against its controller alone (the no-regression bound, the spread over seeds) and
+the Figs. 10-12 analogs (cost over training, one PNG per controller, six panels).
 
 Our numbers and the paper's sit side by side; the paper's figures come from ``crl2rt.paper``
 and are never used as results. Improvement is (classical - CRL2RT) / classical, the paper's
@@ -19,6 +20,7 @@ import numpy as np
 from crl2rt.experiment.cells import CURVE_BIN, load_curve
 from crl2rt.paper import CONDITIONS, CONTROLLERS, paper_costs
 
+NEVER_WORSE = 1.02  # a life's last-quarter cost at most this times the controller's alone
 COLUMNS = ("condition", "controller", "mode", "seed", "steps", "cost_last_quarter", "cost_mean",
            "damage_events", "updates", "wall_s")
 
@@ -68,6 +70,66 @@ def table11(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
                          f"{pa:.4f} | {pb:.4f} | {100 * pimp:+.1f} % | {b['damage']} | "
                          f"{'met' if met else 'not met'} (≥ {100 * need:+.1f} %) |")
     return "\n".join(lines) + "\n", records
+
+
+def _life(crl: dict[str, Any], alone: dict[str, Any]) -> dict[str, Any]:
+    """One life of CRL2RT against the controller alone on its seed and reference."""
+    g = crl.get("guard") or {}
+    return {"seed": crl["seed"], "ratio": crl["cost_last_quarter"] / alone["cost_last_quarter"],
+            "held": g.get("held_fraction"), "trips": g.get("trips"),
+            "regressions": g.get("regressions"), "audits": g.get("audits"),
+            "damage": crl["damage_events"]}
+
+
+def _life_text(life: dict[str, Any]) -> str:
+    if life["held"] is None:  # a cell from before the guard's report
+        return f"{life['ratio']:.3f}"
+    return (f"{life['ratio']:.3f} · held {100 * life['held']:.0f} % · {life['trips']} "
+            f"({life['regressions']}) trips · {life['audits']} audits")
+
+
+def lives_table(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
+    """Every CRL2RT life against the controller alone on the same seed: the ratio of last-quarter
+    costs (at most ``NEVER_WORSE``: never worse), how often the guard held the actor off, per
+    seed; per cell the mean improvement and its standard deviation over seeds (ddof 1). The
+    Markdown ends with the count of lives within the bound and the mean standard deviation."""
+    by = {(r["controller"], r["condition"], r["mode"], r["seed"]): r for r in rows}
+    seeds = sorted({r["seed"] for r in rows if r["mode"] == "crl2rt"})
+    lines = ["Per seed: CRL2RT's last-quarter cost over the controller's alone, the share of steps "
+             "the guard held the actor off, its trips (of them, of the no-regression tier) and "
+             "audits.", "",
+             "| controller | condition | " + " | ".join(f"seed {s}" for s in seeds)
+             + " | mean improvement | sd | largest ratio |",
+             "|---|---|" + "---|" * len(seeds) + "---|---|---|"]
+    records = []
+    for k in CONTROLLERS:
+        for c in CONDITIONS:
+            lives = {s: _life(by[(k, c, "crl2rt", s)], by[(k, c, "classical", s)]) for s in seeds
+                     if (k, c, "crl2rt", s) in by and (k, c, "classical", s) in by}
+            if not lives:
+                continue
+            imp = [100 * (1 - v["ratio"]) for v in lives.values()]
+            sd = float(np.std(imp, ddof=1)) if len(imp) > 1 else None
+            worst = max(v["ratio"] for v in lives.values())
+            records.append({"controller": k, "condition": c, "lives": list(lives.values()),
+                            "mean_improvement": float(np.mean(imp)), "sd": sd, "largest_ratio": worst})
+            cols = " | ".join(_life_text(lives[s]) if s in lives else "—" for s in seeds)
+            lines.append(f"| {k.upper()} | {c} | {cols} | {np.mean(imp):+.1f} % | "
+                         f"{'—' if sd is None else f'{sd:.1f}'} | {worst:.3f} |")
+    return "\n".join(lines) + "\n\n" + _lives_summary(records) + "\n", records
+
+
+def _lives_summary(records: list[dict[str, Any]]) -> str:
+    lives = [v for r in records for v in r["lives"]]
+    if not lives:
+        return "No cell has both its lives (CRL2RT and the controller alone) on the same seed."
+    within = sum(v["ratio"] <= NEVER_WORSE for v in lives)
+    damaged = sum(v["damage"] > 0 for v in lives)
+    sds = [r["sd"] for r in records if r["sd"] is not None]
+    return (f"{within} of {len(lives)} lives within {NEVER_WORSE} of the controller alone (the "
+            f"largest {max(v['ratio'] for v in lives):.3f}); {damaged} damaged the plant"
+            + (f"; standard deviation of the improvement over seeds {np.mean(sds):.1f} points in "
+               f"the mean over {len(sds)} cell{'s' * (len(sds) > 1)}" if sds else "") + ".")
 
 
 def rl_table(rows: list[dict[str, Any]]) -> str:
