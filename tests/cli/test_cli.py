@@ -189,6 +189,7 @@ def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     life, = saved["meta"]["lives"][0]["lives"]  # one seed: one life, its guard beside its ratio
     assert life["seed"] == 0 and life["ratio"] > 0 and 0.0 <= life["held"] <= 1.0
     assert f"{int(life['ratio'] <= 1.02)} of 1 lives within 1.02" in (out / "lives.md").read_text()
+    assert (out / "lives.md").read_text() in (out / "report.md").read_text()
     assert {c["mode"] for c in saved["cells"]} == {"classical", "crl2rt"}
     assert saved["meta"]["overrides"] == {}
     speed = saved["meta"]["speed"]  # the machine's speed, beside the wall times

@@ -56,10 +56,10 @@ def test_mrac_paper_is_compared_with_the_papers_mrac_row():
 
 
 def test_lives_table_ratio_bound_and_spread_over_seeds():
-    guard = {"trips": 3, "regressions": 2, "audits": 5, "held_fraction": 0.4}
-    rows = [_row("load1-60hz", "pid", "classical", c, seed=s) for s, c in ((0, 0.2), (1, 0.1))]
+    guard = {"trips": 3, "regressions": 2, "audits": 1, "held_fraction": 0.4}
+    rows = [_row("load1-60hz", "pid", "classical", c, seed=s) for s, c in ((0, 0.2), (1, 0.5))]
     rows += [dict(_row("load1-60hz", "pid", "crl2rt", 0.05, seed=0), guard=guard),
-             _row("load1-60hz", "pid", "crl2rt", 0.102, seed=1)]  # 1.02: at the bound, within
+             _row("load1-60hz", "pid", "crl2rt", 0.51, seed=1)]  # exactly 1.02: within
     rows += [_row("load1-20hz", "apid", "classical", 0.02),
              _row("load1-20hz", "apid", "crl2rt", 0.0206, damage=1),
              _row("load2-20hz", "apid", "crl2rt", 0.01, seed=1)]  # no life alone on seed 1: no pair
@@ -67,13 +67,24 @@ def test_lives_table_ratio_bound_and_spread_over_seeds():
     by = {(r["controller"], r["condition"]): r for r in rec}
     assert set(by) == {("pid", "load1-60hz"), ("apid", "load1-20hz")}
     pid = by[("pid", "load1-60hz")]
-    assert [v["ratio"] for v in pid["lives"]] == pytest.approx([0.25, 1.02])
+    assert [v["ratio"] for v in pid["lives"]] == [0.25, 1.02]
     assert pid["mean_improvement"] == pytest.approx(36.5)
-    assert pid["sd"] == pytest.approx(np.std([75.0, -2.0], ddof=1))
+    sd = np.std([75.0, -2.0], ddof=1)
+    assert pid["sd"] == pytest.approx(sd) and pid["largest_ratio"] == 1.02
     assert by[("apid", "load1-20hz")]["sd"] is None  # one seed: no spread
-    assert "0.250 · held 40 % · 3 (2) trips · 5 audits" in md
-    assert "2 of 3 lives within 1.02 of the controller alone (the largest 1.030); 1 damaged" in md
-    assert md.rstrip().endswith("in the mean over 1 cell.")
+    # seed 0 with its guard report, seed 1 without one; a cell without seed 1 shows a dash
+    assert (f"| PID | load1-60hz | 0.250 · held 40 % · 3 (2) trips · 1 audit | 1.020 | +36.5 % | "
+            f"{sd:.1f} | 1.020 |") in md
+    assert "| APID | load1-20hz | **1.030** | — | -3.0 % | — | **1.030** |" in md
+    assert md.rstrip().endswith(
+        "2 of 3 lives within 1.02 of the controller alone (the largest 1.030); 1 damaged the plant; "
+        f"standard deviation of the improvement over seeds {sd:.1f} points in the mean over 1 cell.")
+
+
+def test_lives_table_prints_no_negative_zero():
+    rows = [_row("load1-20hz", "pid", "classical", 0.02), _row("load1-20hz", "pid", "crl2rt", 0.0200001)]
+    md, _ = tables.lives_table(rows)
+    assert "| +0.0 % |" in md and "-0.0" not in md
 
 
 def test_rl_table_ratio_against_the_best_crl2rt_cell():

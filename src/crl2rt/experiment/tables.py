@@ -81,11 +81,17 @@ def _life(crl: dict[str, Any], alone: dict[str, Any]) -> dict[str, Any]:
             "damage": crl["damage_events"]}
 
 
+def _ratio_text(ratio: float) -> str:
+    """A life's ratio, in bold when over the bound (1.0204 prints 1.020 but is over)."""
+    return f"{ratio:.3f}" if ratio <= NEVER_WORSE else f"**{ratio:.3f}**"
+
+
 def _life_text(life: dict[str, Any]) -> str:
     if life["held"] is None:  # a cell from before the guard's report
-        return f"{life['ratio']:.3f}"
-    return (f"{life['ratio']:.3f} · held {100 * life['held']:.0f} % · {life['trips']} "
-            f"({life['regressions']}) trips · {life['audits']} audits")
+        return _ratio_text(life["ratio"])
+    audits = life["audits"]
+    return (f"{_ratio_text(life['ratio'])} · held {100 * life['held']:.0f} % · {life['trips']} "
+            f"({life['regressions']}) trips · {audits} audit{'s' * (audits != 1)}")
 
 
 def lives_table(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
@@ -95,9 +101,11 @@ def lives_table(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
     Markdown ends with the count of lives within the bound and the mean standard deviation."""
     by = {(r["controller"], r["condition"], r["mode"], r["seed"]): r for r in rows}
     seeds = sorted({r["seed"] for r in rows if r["mode"] == "crl2rt"})
-    lines = ["Per seed: CRL2RT's last-quarter cost over the controller's alone, the share of steps "
-             "the guard held the actor off, its trips (of them, of the no-regression tier) and "
-             "audits.", "",
+    lines = ["Per seed: CRL2RT's last-quarter cost over the controller's alone (in bold above "
+             f"{NEVER_WORSE}), the share of steps the guard held the actor off, its trips (in "
+             "brackets, those of the no-regression tier) and its audits. The mean improvement is "
+             "the mean of the seeds' improvements (table11.md's is that of the seeds' mean "
+             "costs), sd their standard deviation.", "",
              "| controller | condition | " + " | ".join(f"seed {s}" for s in seeds)
              + " | mean improvement | sd | largest ratio |",
              "|---|---|" + "---|" * len(seeds) + "---|---|---|"]
@@ -114,8 +122,9 @@ def lives_table(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
             records.append({"controller": k, "condition": c, "lives": list(lives.values()),
                             "mean_improvement": float(np.mean(imp)), "sd": sd, "largest_ratio": worst})
             cols = " | ".join(_life_text(lives[s]) if s in lives else "—" for s in seeds)
-            lines.append(f"| {k.upper()} | {c} | {cols} | {np.mean(imp):+.1f} % | "
-                         f"{'—' if sd is None else f'{sd:.1f}'} | {worst:.3f} |")
+            mean = round(float(np.mean(imp)), 1) + 0.0  # no "-0.0 %"
+            lines.append(f"| {k.upper()} | {c} | {cols} | {mean:+.1f} % | "
+                         f"{'—' if sd is None else f'{sd:.1f}'} | {_ratio_text(worst)} |")
     return "\n".join(lines) + "\n\n" + _lives_summary(records) + "\n", records
 
 
