@@ -117,13 +117,13 @@ def lives_table(rows: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
             if not lives:
                 continue
             imp = [100 * (1 - v["ratio"]) for v in lives.values()]
+            mean = float(np.mean(imp))
             sd = float(np.std(imp, ddof=1)) if len(imp) > 1 else None
             worst = max(v["ratio"] for v in lives.values())
             records.append({"controller": k, "condition": c, "lives": list(lives.values()),
-                            "mean_improvement": float(np.mean(imp)), "sd": sd, "largest_ratio": worst})
+                            "mean_improvement": mean, "sd": sd, "largest_ratio": worst})
             cols = " | ".join(_life_text(lives[s]) if s in lives else "—" for s in seeds)
-            mean = round(float(np.mean(imp)), 1) + 0.0  # no "-0.0 %"
-            lines.append(f"| {k.upper()} | {c} | {cols} | {mean:+.1f} % | "
+            lines.append(f"| {k.upper()} | {c} | {cols} | {round(mean, 1) + 0.0:+.1f} % | "  # no -0.0
                          f"{'—' if sd is None else f'{sd:.1f}'} | {_ratio_text(worst)} |")
     return "\n".join(lines) + "\n\n" + _lives_summary(records) + "\n", records
 
