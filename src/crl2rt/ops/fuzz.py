@@ -425,7 +425,8 @@ class EdgeFromCloud(LinkFuzz):
         r = answer_rows(self.hostile, msg_type, payload, self.cfg, self.version)
         if r is not None and len(r):
             self.ack_step = int(r["step"][-1])
-            acted = np.isin(r["source"], (tr.SOURCE_ACTOR, tr.SOURCE_FALLBACK))  # the actor's turns
+            # the actor's turns
+            acted = np.isin(messages.row_sources(r), (tr.SOURCE_ACTOR, tr.SOURCE_FALLBACK))
             self.turns.update(r["version"][acted].tolist())
 
     def valid(self, rng):
