@@ -144,23 +144,6 @@ def test_abort_only_once_worse_than_the_best_by_the_margin(composer, cfg):
     assert not off.should_abort(_costs(100.0))
 
 
-def test_behind_judges_the_controllers_expected_cost_with_the_guards_widening(cfg, composer):
-    m, w = cfg.composer.controller_margin, 2000
-    assert m > 0
-    assert not composer.is_behind(1.0 + 0.9 * m, 1.0, w, w)
-    assert composer.is_behind(1.0 + 1.1 * m, 1.0, w, w)
-    assert composer.is_behind(1.0 + 1.1 * m, 1.0, 2 * w, w)  # more than a window: no narrower
-    assert not composer.is_behind(1.0 + 1.9 * m, 1.0, w // 4, w)  # a quarter window: 2x the margin
-    assert composer.is_behind(1.0 + 2.1 * m, 1.0, w // 4, w)
-    assert not composer.is_behind(9.0, 1.0, w // 20 - 1, w)  # too few rows judged
-    assert not composer.is_behind(9.0, 0.0, w, w)  # nothing known of the controller
-    d = composer.behind_segment(_costs(2.0))  # before any segment: back to where it began
-    assert d.branch == "behind" and np.array_equal(d.theta, np.ones(6))
-    assert composer.counts["behind"] == 1
-    off = PolicyComposer(cfg.replace(**{"composer.controller_margin": 0.0}).composer, GAMMA)
-    assert not off.is_behind(9.0, 1.0, w, w)
-
-
 def test_abort_margin_shrinks_with_the_steps_it_judges(cfg):
     flat = PolicyComposer(cfg.replace(**{"composer.abort_margin_fraction": 0}).composer, GAMMA, seed=0)
     assert flat.abort_margin(10) == flat.abort_margin(1000) == cfg.composer.abort_margin

@@ -8,7 +8,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from crl2rt.cloud import checkpoint  # noqa: E402
-from crl2rt.cloud.learner import BEHIND_EVERY, Learner  # noqa: E402
+from crl2rt.cloud.learner import Learner  # noqa: E402
 from crl2rt.cloud.replay import ReplayBuffer  # noqa: E402
 from crl2rt.protocol import rows as tr  # noqa: E402
 
@@ -132,12 +132,11 @@ def test_checkpoint_refuses_another_config_and_garbage(cfg, tmp_path):
         checkpoint.load(Learner(cfg, "cpu"), junk)
 
 
-def _feed_costs(learner, costs, start=0, expected=0.0):
+def _feed_costs(learner, costs, start=0):
     lay = learner.replay.layout
     for k, cost in enumerate(costs, start):
         row = _row(lay, k, cost, value=0.1)
         row[learner.row_level.commands] = 1.0  # a steady reference level
-        row[tr.EXPECTED] = expected
         learner.observe(row)
 
 
@@ -155,29 +154,6 @@ def test_a_segment_much_worse_than_the_best_ends_at_the_first_check(cfg):
     assert learner.counters.segments == 2 and learner.counters.segment_rows == 399
     _feed_costs(learner, [0.1], start=899)
     assert learner.counters.segments == 3 and learner.counters.segment_rows == 0
-
-
-def test_a_segment_behind_the_controller_alone_ends_before_the_guard_would_trip(cfg):
-    """Rows that cost more than their expected cost (the controller alone's at their amplitude)
-    by the composer's margin end the segment as "behind", back to the best weights; rows with
-    no expected cost (0: not measured) are never judged, and rows within the margin run on."""
-    c = cfg.replace(**{"composer.segment_steps": 4000, "composer.abort_margin": 0.0})
-    learner = Learner(c, "cpu")
-    window, margin = c.edge.guard_regress_window_steps, c.composer.controller_margin
-    _feed_costs(learner, [0.1] * 300)  # the first segment's start: not measured
-    _feed_costs(learner, [0.1 * (1 + 5 * margin)] * 99, start=300, expected=0.1)
-    assert learner.branches() == {}  # 99 judged: fewer than window / 20 (at 100: 4.5x the margin)
-    _feed_costs(learner, [0.1 * (1 + 5 * margin)], start=399, expected=0.1)
-    assert learner.branches() == {"behind": 1} and learner.counters.segment_rows == 0
-    np.testing.assert_allclose(learner._theta(), learner.composer.theta_start)
-    # 5 % worse than the controller: behind once the window's margin has narrowed below 5 %
-    widened = margin * np.sqrt(window / np.arange(1, 4001))
-    first = int(np.argmax(widened < 0.05)) + 1
-    _feed_costs(learner, [0.105] * (first + BEHIND_EVERY), start=400, expected=0.1)
-    assert learner.branches() == {"behind": 2}
-    # within the margin, the segment runs its full length
-    _feed_costs(learner, [0.1] * 4000, start=10_000, expected=0.1)
-    assert learner.counters.segments == 3 and learner.branches() == {"behind": 2, "improved": 1}
 
 
 def test_without_a_margin_segments_run_their_full_length(cfg):

@@ -351,29 +351,6 @@ def test_the_node_gives_its_guard_the_configured_allowance(cfg):
     assert EdgeNode(cfg.replace(**{"edge.guard_allow_steps": 0})).guard.allowance == 0
 
 
-def test_each_row_carries_the_controllers_expected_cost_at_its_amplitude(cfg):
-    """0 until the guard is armed; then R_c times the step's level until the amplitude's own
-    cost is known, and from then on that cost, which the no-regression tier judges against.
-    The cloud's composer ("behind") reads it."""
-    node, plant, phi = _node_and_plant(cfg)
-    _loop(node, plant, 0, 1, phi)
-    assert node.transition[tr.EXPECTED] == 0.0
-    seen, known, costs = [], [], []
-    for k in range(1, 1500):
-        phi = _loop(node, plant, k, 1, phi)
-        expected = node.guard.expected(node.cpg.hold_draw)
-        seen.append(node.transition[tr.EXPECTED])
-        known.append(expected)
-        if expected > 0:
-            assert seen[-1] == expected
-        costs.append(node.transition[tr.COST])
-    seen, known = np.array(seen), np.array(known)
-    window = cfg.edge.guard_window_steps
-    assert not seen[:window - 2].any() and seen[window:].all()  # from the guard's arming on
-    assert (known == 0).any() and (known > 0).any()
-    assert 0.5 < seen[-1] / np.mean(costs[-200:]) < 2  # a mean cost per step, not a sum
-
-
 @pytest.mark.parametrize("kind", [5.0, -5.0, "alt"])
 def test_saturating_weights_go_classical_before_a_full_window(cfg, kind):
     node, plant, phi = _node_and_plant(cfg)

@@ -163,18 +163,9 @@ class Guard:
     def expected(self, key: int) -> float:
         """The classical controller alone's cost per step at amplitude draw ``key``, as measured
         in this life (0.0 while not yet known): the reference the no-regression tier judges
-        against."""
+        against, and what the node's rows carry for the cloud's composer."""
         steps = self._key_steps[key]
         return self._key_cost[key] / steps if steps >= self._known_steps else 0.0
-
-    def row_expected(self, key: int, level: float) -> float:
-        """The expected cost a row carries for the cloud's composer: ``expected(key)`` where the
-        amplitude is known, else the classical ratio R_c times the step's level ℓ_k (the fast
-        tier's reference, once armed), else 0.0."""
-        known = self.expected(key)
-        if known > 0.0 or not self.armed:
-            return known
-        return self._base_ratio * level
 
     @property
     def baseline(self) -> float:
