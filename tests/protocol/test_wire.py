@@ -30,7 +30,6 @@ def test_vectors_encode_byte_for_byte():
     assert wire.encode(wire.MsgType.ACTION, 8, 1.5005, action, key=b"secret") == _vec("action_hmac")
     rows = np.zeros(1, dtype=messages.row_dtype(2))
     rows[0]["step"], rows[0]["version"], rows[0]["source"], rows[0]["cost"] = 5, 1, 1, 0.25
-    rows[0]["expected"] = 0.125
     rows[0]["state"], rows[0]["action"] = [0.5, -0.5], [0.25, 0, 0, -0.25]
     assert wire.encode(wire.MsgType.TRANSITIONS, 1, 2.0,
                        messages.encode_transitions(rows)) == _vec("transitions_dim2")
@@ -91,7 +90,6 @@ def test_transitions_round_trip(items):
     rows = np.zeros(len(items), dtype=messages.row_dtype(80))
     for r, (step, version, source, cost) in zip(rows, items, strict=True):
         r["step"], r["version"], r["source"], r["cost"] = step, version, source, cost
-        r["expected"] = cost / 2
         r["state"] = np.linspace(-1, 1, 80)
     payload = messages.encode_transitions(rows)
     assert wire.HEADER_SIZE + len(payload) <= wire.MAX_DATAGRAM
@@ -147,12 +145,10 @@ def test_bad_payloads_are_decode_errors():
         with pytest.raises(ProtocolError) as exc:
             fn(payload)
         assert exc.value.reason == "decode"
-    for field, value in (("cost", np.nan), ("cost", -1.0), ("expected", np.inf),
-                         ("expected", np.nan), ("expected", -0.5)):
-        bad = np.zeros(1, dtype=messages.row_dtype(80))
-        bad[field] = value
-        with pytest.raises(ProtocolError, match=field if value == -1.0 or value == -0.5 else ""):
-            messages.decode_transitions(messages.encode_transitions(bad), 80)
+    bad = np.zeros(1, dtype=messages.row_dtype(80))
+    bad["cost"] = np.nan
+    with pytest.raises(ProtocolError):
+        messages.decode_transitions(messages.encode_transitions(bad), 80)
 
 
 def test_the_protocol_doc_carries_the_same_vectors():

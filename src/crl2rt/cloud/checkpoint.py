@@ -21,7 +21,7 @@ import torch
 from crl2rt.cloud.learner import Learner
 from crl2rt.errors import Crl2rtError
 
-FORMAT = 3  # 2: the composer's levels and the level fit; 3: the rows' expected costs
+FORMAT = 2  # 2: the composer's levels and the level fit
 
 
 class CheckpointError(Crl2rtError):
@@ -44,7 +44,6 @@ def save(learner: Learner, path: str | Path) -> Path:
         "level_fit": None if learner.level_fit is None else learner.level_fit.state_dict(),
         "segment_costs": _tensor(learner.segment_costs),
         "segment_levels": _tensor(learner.segment_levels),
-        "segment_expected": _tensor(learner.segment_expected),
         "live_theta": _tensor(learner.live_theta), "ran_sum": _tensor(learner.ran_sum),
         "live_rows": learner.live_rows,
         "counters": dataclasses.asdict(learner.counters), "version": learner.version,
@@ -81,7 +80,6 @@ def load(learner: Learner, path: str | Path) -> Learner:
         learner.level_fit.load_state_dict(state["level_fit"])
     learner.segment_costs[:] = state["segment_costs"].cpu().numpy()
     learner.segment_levels[:] = state["segment_levels"].cpu().numpy()
-    learner.segment_expected[:] = state["segment_expected"].cpu().numpy()
     learner.live_theta = state["live_theta"].cpu().numpy()
     learner.ran_sum = state["ran_sum"].cpu().numpy()
     learner.live_rows = int(state["live_rows"])

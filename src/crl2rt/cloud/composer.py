@@ -32,15 +32,6 @@ Our reading (docs/learning.md), cost minimised throughout:
   weights then costs a fraction of a segment instead of the whole of it. With
   ``abort_margin_fraction`` f the margin is that of a mean over f L steps and, for a mean over
   n, scales as sqrt(f L / n): the same number of noise deviations at every check.
-- **behind** (ours; ``controller_margin`` 0 turns it off): the segment's last rows (up to a
-  window of the edge guard's ``regress_window``) cost more than the classical controller alone
-  did at their amplitudes (each row's expected cost, measured by the guard, protocol/rows.py)
-  by more than ``controller_margin``, widened by sqrt(window / n) over n < window rows judged
-  (from window / 20 on): the segment ends there as an abort does. It is the guard's
-  no-regression statistic at a tighter margin, so that a failing trial goes back to the best
-  weights before the guard trips and holds the actor off (the abort above cannot see a few
-  percent: it compares with the best segment, and with the reference's level, not the
-  controller's cost at the same amplitude).
 - **tripped** (ours): the edge's guard stopped the segment's weights (its rows turn to source 4,
   protocol/rows.py): the segment ends there as an abort does, back to the best weights (before
   the first segment's end, the weights it started from), new phase. The edge returns only with
@@ -64,8 +55,7 @@ import numpy as np
 from crl2rt.config import ComposerConfig
 
 BRANCHES = ("first", "improved", "reset", "accept", "partial", "slow", "explore", "abort",
-            "behind", "tripped")
-JUDGE_FROM = 20  # "behind" judges from 1 / this of its window on (as the guard's tier does)
+            "tripped")
 
 
 @dataclass(frozen=True)
@@ -147,18 +137,6 @@ class PolicyComposer:
         margin = self.abort_margin(len(costs))
         q = float(np.mean(costs)) / (1.0 - self.gamma) * self._per_level(level)
         return q > self.best_q * (1.0 + margin)
-
-    def is_behind(self, sum_cost: float, sum_expected: float, n: int, window: int) -> bool:
-        """Whether the segment's last n rows judged (n <= window), costing ``sum_cost`` where the
-        controller alone cost ``sum_expected`` at their amplitudes, are behind it by the margin."""
-        margin = self.cfg.controller_margin
-        if margin <= 0.0 or JUDGE_FROM * n < window or sum_expected <= 0.0:
-            return False
-        return sum_cost > sum_expected * (1.0 + margin * math.sqrt(window / min(n, window)))
-
-    def behind_segment(self, costs: np.ndarray, level: float = 1.0) -> Decision:
-        """End the segment early, behind the controller alone: as an abort."""
-        return self._back(costs, level, "behind")
 
     def abort_segment(self, costs: np.ndarray, level: float = 1.0) -> Decision:
         """End the segment early (its first costs, their mean level): back to the best weights,

@@ -12,9 +12,7 @@ next segment starts from, judging the segment by its cost divided by the level o
 reference (the cost of not tracking at all, lambda sum |r_k| over the segment) to the power p,
 1 or fitted online (``composer.level_rule``, cloud/difficulty.py), so that the random
 amplitude schedule does not decide which segment looks better. Every
-``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort),
-and every ``BEHIND_EVERY`` rows when the segment's last rows cost more than the classical
-controller alone did at their amplitudes (the rows' expected cost; the composer's "behind").
+``abort_check_fraction`` of a segment it may also end the segment early (the composer's abort).
 It also sums, row by row, the weights it last exported (taken as what the edge ran), so that
 the composer can keep their mean over the segment (``composer.best_weights: mean``).
 ``export()`` gives the actor as an edge weight blob with a new version number.
@@ -65,9 +63,6 @@ class LearnerCounters:
     exported: int = 0
 
 
-BEHIND_EVERY = 25  # rows between the composer's "behind" checks
-
-
 class Learner:
     """Actor, critic, optimisers, replay and composer; the cloud's whole learning state."""
 
@@ -98,9 +93,6 @@ class Learner:
         self.live_rows = 0
         self.segment_costs = np.zeros(cfg.composer.segment_steps)
         self.segment_levels = np.zeros(cfg.composer.segment_steps)
-        # the controller alone's expected cost per row (0: unknown): the composer's "behind"
-        self.segment_expected = np.zeros(cfg.composer.segment_steps)
-        self._behind_window = cfg.edge.guard_regress_window_steps
         self._abort_every = max(1, round(cfg.composer.abort_check_fraction * cfg.composer.segment_steps))
         self.row_level = RowLevel(cfg)
         self.level_fit = LevelExponent.for_config(cfg) if cfg.composer.level_rule == "fit" else None
@@ -129,7 +121,6 @@ class Learner:
         self.segment_costs[n] = cost = row[tr.COST]
         # the cost of not tracking at all, lambda sum |r_k|, from the commands in the state
         self.segment_levels[n] = level = self.row_level(row)
-        self.segment_expected[n] = row[tr.EXPECTED]
         if self.level_fit is not None:
             self.level_fit.add(cost, level)
         self.live_rows += 1
@@ -140,22 +131,10 @@ class Learner:
             self._fold_live()
             costs, level = self._segment(n)
             self._decide(self.composer.end_segment(costs, self._theta(), self.ran_sum / n, level))
-        elif n % self._abort_every == 0 and self.composer.should_abort(*self._segment(n)):
-            self._decide(self.composer.abort_segment(*self._segment(n)))
-        elif n % BEHIND_EVERY == 0 and self._behind(n):
-            self._decide(self.composer.behind_segment(*self._segment(n)))
-
-    def _behind(self, n: int) -> bool:
-        """Whether the segment's last rows (up to the guard's regress window) are behind the
-        classical controller alone at their amplitudes, by the composer's margin."""
-        window = self._behind_window
-        if window <= 0 or self.cfg.composer.controller_margin <= 0.0:
-            return False
-        lo = max(0, n - window)
-        expected = self.segment_expected[lo:n]
-        judged = expected > 0.0
-        return self.composer.is_behind(float(np.dot(self.segment_costs[lo:n], judged)),
-                                       float(expected.sum()), int(judged.sum()), window)
+        elif n % self._abort_every == 0:
+            costs, level = self._segment(n)
+            if self.composer.should_abort(costs, level):
+                self._decide(self.composer.abort_segment(costs, level))
 
     def _fold_live(self) -> None:
         """Add the rows run since the last fold, each with the live weights, to the segment's sum."""

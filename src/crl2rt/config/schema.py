@@ -328,11 +328,6 @@ class ComposerConfig:
     # the margin holds for a mean over this fraction of L; over n steps it is
     # margin * sqrt(fraction * L / n), the way a mean's noise shrinks (0 = the same at every n)
     abort_margin_fraction: float = param(lo=0, hi=1, source="calibrated")
-    # cut a segment short, back to the best weights, when its last edge.guard_regress_window_steps
-    # rows cost more than the classical controller alone did at their amplitudes (the rows'
-    # expected cost, as the guard measured it) by this fraction, widened by sqrt(window / n) over
-    # n < window of them: the guard's no-regression statistic at a tighter margin (0 = never)
-    controller_margin: float = param(lo=0, hi=100, source="calibrated")
     # the weights an improving segment leaves as the best: its end weights (the paper: all its
     # updates) or the mean of the weights the edge ran over it, row-weighted (what its Q-bar measured)
     best_weights: str = param(choices=("end", "mean"), source="calibrated")

@@ -175,9 +175,6 @@ composer:                  # Alg. 2
   abort_check_fraction: 0.125 # checked every this fraction of L, from the first on     [assumed]
   abort_margin_fraction: 0.25  # the margin is for a mean over this fraction of L; over n steps
                            # margin * sqrt(this * L / n), as the noise of a mean; 0 = flat [calibrated]
-  controller_margin: 0.025  # a segment whose last rows (up to the guard's regress window) cost more
-                           # than the controller alone at their amplitudes by this fraction,
-                           # x sqrt(window / n), ends early as an abort ("behind"); 0 = never [calibrated]
   best_weights: mean       # kept as the best by an improving segment: mean (of the weights the edge
                            # ran, what its Q-bar measured) | end (all its updates, the paper)  [calibrated]
   level_rule: linear       # segments judged on cost / level^p, level = lambda sum |r_k| over the

@@ -83,7 +83,7 @@ MAX_RECORDS = 32  # trips recorded (the first ones; all are counted)
 RECORD_FIELDS = ("version", "step", "ratio", "baseline", "threshold", "tier")
 
 
-class Ring:
+class _Ring:
     """Running sums of cost and its reference (the level ℓ, or the classical controller's
     expected cost) over the last ``size`` steps (``array('d')``: C doubles, cheaper per item
     than NumPy's, and no Python float is kept, so a step allocates nothing)."""
@@ -128,8 +128,8 @@ class Guard:
         self._allow_margin = max(regress_margin, ALLOW_MARGIN)
         self.acted = 0  # steps under the actor so far (past settle), over the guard's lifetime
         self.enabled = window > 0
-        self._fast = Ring(window)
-        self._slow = Ring(regress_window) if regress_window > 0 else None
+        self._fast = _Ring(window)
+        self._slow = _Ring(regress_window) if regress_window > 0 else None
         self._clean_steps = max(hold, 2 * regress_window)  # actor steps without a trip: streak over
         self._decay = 1.0 - 1.0 / (BASE_MEMORY * max(window, 1))
         # the classical controller's cost per amplitude draw: weighted sums of cost and steps
@@ -160,13 +160,6 @@ class Guard:
         self._clear_windows()
 
     # -- what the node asks -----------------------------------------------------------------
-    def expected(self, key: int) -> float:
-        """The classical controller alone's cost per step at amplitude draw ``key``, as measured
-        in this life (0.0 while not yet known): the reference the no-regression tier judges
-        against, and what the node's rows carry for the cloud's composer."""
-        steps = self._key_steps[key]
-        return self._key_cost[key] / steps if steps >= self._known_steps else 0.0
-
     @property
     def baseline(self) -> float:
         """R_c, the classical relative tracking error (nan until measured)."""
@@ -228,11 +221,10 @@ class Guard:
     def _actor_step(self, cost: float, level: float, version: int, step: int, key: int) -> int:
         fast, slow = self._fast, self._slow
         fast.push(cost, level)
-        expected = self.expected(key)
-        known = expected > 0.0
+        known = self._key_steps[key] >= self._known_steps
         if slow is not None:
             if known:  # this step's cost against the classical controller's at its amplitude
-                slow.push(cost, expected)
+                slow.push(cost, self._key_cost[key] / self._key_steps[key])
                 self._judged += 1
             else:
                 self._unmeasured += 1

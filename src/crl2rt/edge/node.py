@@ -380,7 +380,6 @@ class EdgeNode:
                 c.guard_probes += 1
             elif event == AUDIT:
                 c.guard_audits += 1
-            row[tr.EXPECTED] = guard.expected(cpg.hold_draw)
         t2 = timer() if timer else 0
 
         self.states.push(phi, self._last_action)

@@ -425,8 +425,7 @@ class EdgeFromCloud(LinkFuzz):
         r = answer_rows(self.hostile, msg_type, payload, self.cfg, self.version)
         if r is not None and len(r):
             self.ack_step = int(r["step"][-1])
-            # the actor's turns
-            acted = np.isin(messages.row_sources(r), (tr.SOURCE_ACTOR, tr.SOURCE_FALLBACK))
+            acted = np.isin(r["source"], (tr.SOURCE_ACTOR, tr.SOURCE_FALLBACK))  # the actor's turns
             self.turns.update(r["version"][acted].tolist())
 
     def valid(self, rng):

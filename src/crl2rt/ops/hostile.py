@@ -158,9 +158,8 @@ ROW_FIELDS = (("cost", np.nan), ("cost", np.inf), ("cost", -1.0), ("cost", 3.4e3
               ("state", np.nan), ("state", np.inf), ("state", 3.4e38), ("state", -3.4e38),
               ("action", np.nan), ("action", 3.4e38), ("action", -3.4e38), ("step", 2**53 - 1),
               ("step", 2**53), ("step", 2**64 - 1), ("version", 2**31 - 1), ("version", 2**31),
-              ("version", 2**32 - 1), ("source", 4), ("source", 5), ("source", 255), ("source", 16),
-              ("source", 13), ("source", 9), ("expected", np.nan), ("expected", np.inf),
-              ("expected", -1.0), ("expected", 6.5e4))
+              ("version", 2**32 - 1), ("source", 4), ("source", 5), ("source", 255), ("damage", 2),
+              ("damage", 1))
 
 
 def transitions_probes(cfg: Config, k: int) -> list[Probe]:

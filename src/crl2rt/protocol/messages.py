@@ -53,17 +53,9 @@ MODE_CODES = {name: i for i, name in enumerate(MODES)}
 
 def row_dtype(state_dim: int) -> np.dtype:
     """One transition row on the wire (packed, little-endian)."""
-    return np.dtype([("step", "<u8"), ("version", "<u4"), ("source", "u1"), ("cost", "<f4"),
-                     ("expected", "<f2"), ("state", "<f4", (state_dim,)), ("action", "<f4", (4,))])
-
-
-EXPECTED_MAX = float(np.finfo(np.float16).max)  # a larger expected cost is sent as this
-DAMAGE_BIT = 8  # the wire row's source byte: bits 0-2 the source, bit 3 damage (four rows a datagram)
-
-
-def row_sources(rows: np.ndarray) -> np.ndarray:
-    """The source of each wire row (protocol/rows.py's SOURCE_*), without the damage bit."""
-    return rows["source"] & (DAMAGE_BIT - 1)
+    return np.dtype([("step", "<u8"), ("version", "<u4"), ("source", "u1"), ("damage", "u1"),
+                     ("cost", "<f4"), ("state", "<f4", (state_dim,)),
+                     ("action", "<f4", (4,))])
 
 
 def _exact(payload: memoryview | bytes, size: int, what: str) -> None:
@@ -148,17 +140,16 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
     dtype = row_dtype(state_dim)
     _exact(payload, BATCH.size + count * dtype.itemsize, f"TRANSITIONS of {count} rows")
     rows = np.frombuffer(payload, dtype=dtype, count=count, offset=BATCH.size)
-    if not (np.isfinite(rows["cost"]).all() and np.isfinite(rows["expected"]).all()
-            and np.isfinite(rows["state"]).all() and np.isfinite(rows["action"]).all()):
+    if not (np.isfinite(rows["cost"]).all() and np.isfinite(rows["state"]).all()
+            and np.isfinite(rows["action"]).all()):
         raise ProtocolError("decode", "TRANSITIONS carry non-finite values")
-    if (row_sources(rows) >= len(tr.SOURCE_NAMES)).any() or (rows["source"] >= 2 * DAMAGE_BIT).any():
+    if (rows["source"] >= len(tr.SOURCE_NAMES)).any() or (rows["damage"] > 1).any():
         raise ProtocolError("decode", "TRANSITIONS source/damage out of range")
     if count:
         _check_step(int(rows["step"].max()), "TRANSITIONS")
         _check_version(int(rows["version"].max()), "TRANSITIONS")
-        for field in ("cost", "expected"):
-            if rows[field].min() < 0.0:
-                raise ProtocolError("decode", f"TRANSITIONS {field} {rows[field].min()}: valid >= 0")
+        if rows["cost"].min() < 0.0:
+            raise ProtocolError("decode", f"TRANSITIONS cost {rows['cost'].min()}: valid >= 0")
     return rows
 
 
@@ -167,9 +158,9 @@ def pack_rows(flat: np.ndarray, layout: tr.TransitionLayout, out: np.ndarray) ->
     rows ``out``; returns ``out``."""
     out["step"] = flat[:, tr.STEP]
     out["version"] = flat[:, tr.VERSION]
-    out["source"] = flat[:, tr.SOURCE] + DAMAGE_BIT * flat[:, tr.DAMAGE]
+    out["source"] = flat[:, tr.SOURCE]
+    out["damage"] = flat[:, tr.DAMAGE]
     out["cost"] = flat[:, tr.COST]
-    np.minimum(flat[:, tr.EXPECTED], EXPECTED_MAX, out=out["expected"], casting="unsafe")
     out["state"] = flat[:, layout.state]
     out["action"] = flat[:, layout.action]
     return out
@@ -179,11 +170,10 @@ def unpack_rows(rows: np.ndarray, layout: tr.TransitionLayout) -> np.ndarray:
     """Wire rows back into float64 transition rows, shape (n, layout.width)."""
     flat = np.zeros((len(rows), layout.width))
     flat[:, tr.STEP] = rows["step"]
-    flat[:, tr.SOURCE] = row_sources(rows)
+    flat[:, tr.SOURCE] = rows["source"]
     flat[:, tr.VERSION] = rows["version"]
     flat[:, tr.COST] = rows["cost"]
-    flat[:, tr.DAMAGE] = rows["source"] >= DAMAGE_BIT
-    flat[:, tr.EXPECTED] = rows["expected"]
+    flat[:, tr.DAMAGE] = rows["damage"]
     flat[:, layout.state] = rows["state"]
     flat[:, layout.action] = rows["action"]
     return flat

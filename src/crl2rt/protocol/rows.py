@@ -12,10 +12,7 @@ One row per control step k, written by the edge node after it has chosen the act
     2      version   actor weight version in force (0 = none yet)
     3      cost      c_k = lambda sum |E_i| at step k (Eq. 17), before the action
     4      damage    1.0 if some |E_i| exceeded the damage limit at step k
-    5      expected  the classical controller alone's expected cost at step k's reference
-                     amplitude, as the edge's guard measured it in this life (0: not yet
-                     measured, or no guard); the composer judges trials against it
-    6..    state     s_k, Eq. 76 (``task.state_dim`` values, layout in control/state.py)
+    5..    state     s_k, Eq. 76 (``task.state_dim`` values, layout in control/state.py)
     ..     action    a_k, the four actions applied over step k
 
 The reward of (s_k, a_k) is the cost observed at the next step, r_k = c_{k+1}: the learner
@@ -26,8 +23,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-STEP, SOURCE, VERSION, COST, DAMAGE, EXPECTED = range(6)
-HEADER = 6
+STEP, SOURCE, VERSION, COST, DAMAGE = range(5)
+HEADER = 5
 SOURCE_CLASSICAL, SOURCE_ACTOR, SOURCE_FALLBACK, SOURCE_ALONE, SOURCE_HELD = 0, 1, 2, 3, 4
 SOURCE_NAMES = ("classical", "actor", "fallback", "alone", "held")
 ALONE_SOURCES = (SOURCE_ALONE, SOURCE_HELD)  # no weights ran

@@ -31,8 +31,7 @@ import zlib
 from crl2rt.errors import ProtocolError
 
 MAGIC = b"CRL2"
-VERSION = 6  # 4: BATCH_ACK (sync), the HELLO carries the pacing; 5: row source 4 (held);
-# 6: the row's expected cost (the controller alone's at its amplitude)
+VERSION = 5  # 4: BATCH_ACK (sync), the HELLO carries the pacing; 5: row source 4 (held)
 # 3: SENSOR carries the action applied over the step before it
 # 2: SENSOR carries the time since the life began (1: since the run began)
 HEADER = struct.Struct("<4sBBHQdII")
