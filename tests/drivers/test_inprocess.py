@@ -76,6 +76,9 @@ def test_run_log_saves_steps_and_summary(cfg, tmp_path):
     out = log.save(tmp_path / "run")
     data = np.load(out / "steps.npz")
     assert np.array_equal(data["cost"], log.costs)
+    assert np.array_equal(data["step"], np.arange(500))
+    # the controller alone: the action in the actor's terms, its deviation, is exactly zero
+    assert data["action"].shape == (500, 4) and not data["action"].any()
     summary = json.loads((out / "summary.json").read_text())
     for key in ("cost_last_quarter", "damage_events", "steps", "updates", "pacing", "wire"):
         assert key in summary

@@ -223,7 +223,7 @@ def edge_main(argv: list[str] | None = None) -> int:
     p.add_argument("--classical-only", action="store_true", help="never run the actor")
     p.add_argument("--no-cloud", action="store_true", help="run without a cloud (classical only)")
     p.add_argument("--log", type=Path, default=None,
-                   help="write per-row cost/source/version/step (.npz)")
+                   help="write per-row step, cost, source, weight version and action (.npz)")
     p.add_argument("--cloud-timeout-ms", type=positive(float), default=None,
                    help="cloud silent this long: classical only until heard again (default 40; "
                    "1000 in sync, where the edge waits for the cloud's answers)")

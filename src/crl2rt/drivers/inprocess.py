@@ -208,4 +208,4 @@ def _runlog(cfg, controller, classical_only, pacing, plant, edge, cloud, net) ->
                       for peer, c in core.links.counters()["links"].items()}}  # sent: the peer's
     return RunLog(cfg.condition.name, controller, classical_only, arrays["cost"], arrays["source"],
                   arrays["version"], edge.node.counters.damage, updates, edge.node.report(),
-                  learner_info, arrays["step"], pacing, wire)
+                  learner_info, arrays["step"], pacing, wire, arrays["action"])

@@ -1,5 +1,5 @@
-"""The record of one in-process run: per row the cost, who acted, the weight version and step,
-plus the run's counters; its summary (summary.json) and ``save`` (steps.npz, summary.json)."""
+"""The record of one in-process run: per row the cost, who acted, the weight version, step and
+action, plus the run's counters; its summary (summary.json) and ``save`` (steps.npz, summary.json)."""
 
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ class RunLog:
     steps_of_rows: np.ndarray | None = None  # the plant step of each row (None: one row a step)
     pacing: str = "sync"
     wire: dict[str, Any] = field(default_factory=dict)  # plant, rows, links: what crossed
+    actions: np.ndarray | None = None  # per row the action in the actor's terms (StepLog)
 
     @property
     def steps(self) -> int:
@@ -50,11 +51,13 @@ class RunLog:
                 "edge": self.edge, "learner": self.learner, "wire": self.wire}
 
     def save(self, directory: str | Path, summary: dict[str, Any] | None = None) -> Path:
-        """Write ``steps.npz`` (cost, source, version per row) and ``summary.json`` (``summary``,
-        e.g. with the run's record, or this log's own)."""
+        """Write ``steps.npz`` (cost, source, version per row, and step and action where kept)
+        and ``summary.json`` (``summary``, e.g. with the run's record, or this log's own)."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
+        kept = {name: a for name, a in (("step", self.steps_of_rows), ("action", self.actions))
+                if a is not None}
         np.savez_compressed(out / "steps.npz", cost=self.costs, source=self.sources,
-                            version=self.versions)
+                            version=self.versions, **kept)
         (out / "summary.json").write_text(json.dumps(summary or self.summary(), indent=2) + "\n")
         return out

@@ -1,7 +1,9 @@
-"""The edge's per-row record: cost, who acted, weight version and step of every row it made.
+"""The edge's per-row record: step, who acted, weight version, cost and action of every row it made.
 
 Preallocated for ``capacity`` rows (rows past it are counted, not stored); each row's first
-four fields (step, source, version, cost: protocol/rows.py) are kept by one copy. The first
+four fields (step, source, version, cost: protocol/rows.py) and its last four (the action in
+the actor's terms: the deviation from the controller's action in residual mode) are kept by
+two copies. The first
 ``MAX_EVENTS`` damage events are kept with what led to each: the weight version, the source of
 that step and how many of the ``RECENT`` steps before it the actor had. Sans-IO.
 """
@@ -16,12 +18,13 @@ from crl2rt.protocol import rows as tr
 
 MAX_EVENTS = 100
 KEPT = 4  # the row's leading fields kept: step, source, version, cost (in that order)
+ACTION = slice(KEPT, KEPT + tr.N_ACTIONS)  # then the row's action, its last fields
 RECENT = 400  # control steps before a damage event whose sources are counted in its record
 
 
 class StepLog:
     def __init__(self, capacity: int) -> None:
-        self.table = np.zeros((capacity, KEPT), np.float64)  # step, source, version, cost
+        self.table = np.zeros((capacity, KEPT + tr.N_ACTIONS), np.float64)
         self.n = 0
         self.overflow = 0  # rows made past the capacity
         self.damage_events: list[dict] = []
@@ -31,7 +34,8 @@ class StepLog:
         if i == len(self.table):
             self.overflow += 1
             return
-        self.table[i] = row[:KEPT]
+        self.table[i, :KEPT] = row[:KEPT]
+        self.table[i, ACTION] = row[-tr.N_ACTIONS:]
         self.n = i + 1
 
     def damage(self, row: np.ndarray, control_step: int, cloud_silent: bool, shielded: int) -> None:
@@ -53,7 +57,8 @@ class StepLog:
     def arrays(self) -> dict[str, np.ndarray]:
         t = self.table[: self.n]
         return {"cost": t[:, tr.COST].copy(), "source": t[:, tr.SOURCE].astype(np.int8),
-                "version": t[:, tr.VERSION].astype(np.int64), "step": t[:, tr.STEP].astype(np.int64)}
+                "version": t[:, tr.VERSION].astype(np.int64), "step": t[:, tr.STEP].astype(np.int64),
+                "action": t[:, ACTION].astype(np.float32)}
 
     def save(self, path: str | Path) -> None:
         np.savez_compressed(path, **self.arrays())
