@@ -7,9 +7,10 @@ cells with more than one.
 Usage: python scripts/lives_ab.py A B
 
 A and B are ``--out`` folders (results.json, or cells/*/summary.json while a run is under
-way) or results.json files. A life is compared where both have it; the controller alone is
-taken from A, or from B where A lacks it (a classical life is the same in every run of its
-seed on one kind of CPU).
+way) or results.json files, each with its controller-alone lives (a classical life is the same
+in every run of its seed on one kind of CPU, so a run may copy them in). A life is compared
+where both have it. The ratios, the bound and the spread are ``experiment.tables.lives_table``'s,
+over the lives the two runs share.
 """
 
 from __future__ import annotations
@@ -20,11 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-BOUND = 1.02
+from crl2rt.experiment.tables import NEVER_WORSE, lives_table
+
 POINT = 0.005  # half a point of the ratio: "better" or "worse"
 
 
-def lives(spec: str) -> dict[str, dict]:
+def cells(spec: str) -> dict[str, dict]:
     path = Path(spec)
     if path.is_dir() and not (path / "results.json").exists():
         return {s["cell"]: s for s in (json.loads(f.read_text())
@@ -33,49 +35,44 @@ def lives(spec: str) -> dict[str, dict]:
     return {c["cell"]: c for c in json.loads(results.read_text())["cells"]}
 
 
-def rows(a: dict[str, dict], b: dict[str, dict]) -> list[tuple]:
-    out = []
-    for name in sorted(b):
-        if b[name]["mode"] != "crl2rt" or name not in a:
-            continue
-        alone = name.replace("crl2rt", "classical")
-        base = (a.get(alone) or b[alone])["cost_last_quarter"]
-        out.append((name, a[name]["cost_last_quarter"] / base, b[name]["cost_last_quarter"] / base,
-                    a[name]["guard"]["trips"], b[name]["guard"]["trips"],
-                    a[name].get("composer_branches", {}).get("abort", 0),
-                    b[name].get("composer_branches", {}).get("abort", 0),
-                    b[name]["guard"]["held_fraction"]))
-    return out
+def shared_lives(a: dict[str, dict], b: dict[str, dict]) -> tuple[list[dict], list[dict]]:
+    """``lives_table``'s records of each run over the CRL2RT lives both have."""
+    both = {n for n in a.keys() & b.keys() if b[n]["mode"] == "crl2rt"}
+    keep = both | {n.replace("crl2rt", "classical") for n in both}
+    return tuple(lives_table([run[n] for n in keep if n in run])[1] for run in (a, b))
 
 
-def spread(ratios: dict[str, list[float]]) -> float:
-    sds = [np.std([100 * (1 - r) for r in v], ddof=1) for v in ratios.values() if len(v) > 1]
-    return float(np.mean(sds)) if sds else float("nan")
+def by_life(records: list[dict]) -> dict[str, dict]:
+    return {f"{r['condition']}-{r['controller']}-crl2rt-s{life['seed']}": life
+            for r in records for life in r["lives"]}
+
+
+def mean_sd(records: list[dict]) -> float:
+    return float(np.mean([r["sd"] for r in records if r["sd"] is not None]))
 
 
 def main(a_spec: str, b_spec: str) -> None:
-    table = rows(lives(a_spec), lives(b_spec))
+    a, b = cells(a_spec), cells(b_spec)
+    rec_a, rec_b = shared_lives(a, b)
+    lives_a, lives_b = by_life(rec_a), by_life(rec_b)
     print(f"{'life':30s} {'A':>6s} {'B':>6s} {'d':>7s}  trips A/B  aborts A/B  heldB")
-    for name, ra, rb, ta, tb, aa, ab, held in table:
-        print(f"{name:30s} {ra:6.3f} {rb:6.3f} {rb - ra:+7.3f}  {ta:4d}/{tb:<4d}  {aa:4d}/{ab:<4d}"
-              f"  {100 * held:4.0f}%")
-    if not table:
+    for name in sorted(lives_b):
+        la, lb = lives_a[name], lives_b[name]
+        aa, ab = (run[name].get("composer_branches", {}).get("abort", 0) for run in (a, b))
+        print(f"{name:30s} {la['ratio']:6.3f} {lb['ratio']:6.3f} {lb['ratio'] - la['ratio']:+7.3f}"
+              f"  {la['trips']:4d}/{lb['trips']:<4d}  {aa:4d}/{ab:<4d}  {100 * lb['held']:4.0f}%")
+    if not lives_b:
         return
-    ra, rb = np.array([r[1] for r in table]), np.array([r[2] for r in table])
-    print(f"n {len(table)}: within {BOUND} A {np.sum(ra <= BOUND)} B {np.sum(rb <= BOUND)}; "
-          f"largest A {ra.max():.3f} B {rb.max():.3f}; mean ratio A {ra.mean():.3f} "
-          f"B {rb.mean():.3f}; B better by {POINT} or more {np.sum(rb < ra - POINT)}, "
-          f"worse {np.sum(rb > ra + POINT)}")
-    by_cell: dict[str, tuple[list, list]] = {}
-    for name, ra_, rb_, *_ in table:
-        pair = by_cell.setdefault(name.rsplit("-s", 1)[0], ([], []))
-        pair[0].append(ra_)
-        pair[1].append(rb_)
-    n = sum(len(v[0]) > 1 for v in by_cell.values())
+    ra = np.array([lives_a[n]["ratio"] for n in sorted(lives_b)])
+    rb = np.array([lives_b[n]["ratio"] for n in sorted(lives_b)])
+    print(f"n {len(rb)}: within {NEVER_WORSE} A {np.sum(ra <= NEVER_WORSE)} "
+          f"B {np.sum(rb <= NEVER_WORSE)}; largest A {ra.max():.3f} B {rb.max():.3f}; mean ratio "
+          f"A {ra.mean():.3f} B {rb.mean():.3f}; B better by {POINT} or more "
+          f"{np.sum(rb < ra - POINT)}, worse {np.sum(rb > ra + POINT)}")
+    n = sum(r["sd"] is not None for r in rec_b)
     if n:
         print(f"cells with more than one seed: {n}; mean sd of the improvement (points) "
-              f"A {spread({k: v[0] for k, v in by_cell.items()}):.1f} "
-              f"B {spread({k: v[1] for k, v in by_cell.items()}):.1f}")
+              f"A {mean_sd(rec_a):.1f} B {mean_sd(rec_b):.1f}")
 
 
 if __name__ == "__main__":
