@@ -6,9 +6,10 @@ cells with more than one.
 
 Usage: python scripts/lives_ab.py A B
 
-A and B are ``--out`` folders (results.json, or cells/*/summary.json while a run is under
-way) or results.json files, each with its controller-alone lives (a classical life is the same
-in every run of its seed on one kind of CPU, so a run may copy them in). A life is compared
+A and B are ``--out`` folders (their cells/*/summary.json, current while a run is under way
+and after one was stopped; results.json where there is no cells/) or results.json files,
+each with its controller-alone lives (a classical life is the same in every run of its seed
+on one kind of CPU, so a run may copy them in). A life is compared
 where both have it. The ratios, the bound and the spread are ``experiment.tables.lives_table``'s,
 over the lives the two runs share.
 """
@@ -28,7 +29,7 @@ POINT = 0.005  # half a point of the ratio: "better" or "worse"
 
 def cells(spec: str) -> dict[str, dict]:
     path = Path(spec)
-    if path.is_dir() and not (path / "results.json").exists():
+    if path.is_dir() and (path / "cells").is_dir():
         return {s["cell"]: s for s in (json.loads(f.read_text())
                                        for f in path.glob("cells/*/summary.json"))}
     results = path if path.is_file() else path / "results.json"
