@@ -177,6 +177,17 @@ def test_experiment_refuses_a_bad_override_before_running_a_cell(tmp_path, capsy
     assert not (out / "cells").exists()
 
 
+def test_experiment_refuses_an_output_directory_another_run_holds(tmp_path, capsys):
+    from crl2rt.experiment.engine import out_dir_lock
+
+    with out_dir_lock(tmp_path):
+        code = main(["experiment", "--preset", "smoke", "--out", str(tmp_path), "--rl", "none",
+                     "--no-latency", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "in use by another crl2rt experiment (pid" in err
+    assert not (tmp_path / "cells").exists()  # nothing ran
+
+
 def test_experiment_smoke_writes_every_output(tmp_path, capsys):
     pytest.importorskip("torch")
     out = tmp_path / "ex"

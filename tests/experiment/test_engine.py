@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
+from crl2rt.errors import Crl2rtError
 from crl2rt.experiment.cells import Cell
-from crl2rt.experiment.engine import run_matrix
+from crl2rt.experiment.engine import out_dir_lock, run_matrix
 
 CELLS = [Cell(c, k, "classical", 0, 1000) for c in ("load1-20hz", "load2-60hz") for k in ("pid", "mrac")]
 
@@ -39,3 +41,13 @@ def test_ray_gives_the_same_results_files_as_the_local_pool(tmp_path):
     cell_dir = tmp_path / "ray" / "cells" / CELLS[0].name
     saved = json.loads((cell_dir / "summary.json").read_text())
     assert saved["cell"] == CELLS[0].name and (cell_dir / "curve.npy").exists()
+
+
+def test_an_output_directory_is_held_by_one_run_at_a_time(tmp_path):
+    with out_dir_lock(tmp_path):
+        assert (tmp_path / ".lock").read_text() == f"pid {os.getpid()}\n"
+        held = f"in use by another crl2rt experiment \\(pid {os.getpid()}\\)"
+        with pytest.raises(Crl2rtError, match=held), out_dir_lock(tmp_path):
+            pass
+    with out_dir_lock(tmp_path):  # released at the end of the block
+        pass

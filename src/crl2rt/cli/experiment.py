@@ -6,7 +6,7 @@ Writes to ``--out``: results.json, results.csv, table11.md, lives.md (every life
 controller alone, per seed), table7.md, rl.md, fig-{pid,apid,mrac}.png, report.md (all of them
 together), cells/<cell>/ (curve.npy, summary.json), and appends to runs.jsonl one line per
 invocation (start time, cells run and reused, wall time, and the machine's speed measured
-before the first cell).
+before the first cell). A second run on an ``--out`` that a run holds refuses (``.lock``).
 """
 
 from __future__ import annotations
@@ -48,9 +48,8 @@ def _require_extras(todo: list, args: argparse.Namespace) -> None:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from crl2rt.experiment import latency, speed, tables
-    from crl2rt.experiment.cells import PRESETS, RL_AGENTS, cells_for
-    from crl2rt.experiment.engine import pending, run_matrix
+    from crl2rt.experiment.cells import RL_AGENTS, cells_for
+    from crl2rt.experiment.engine import out_dir_lock, pending
 
     rl = [] if args.rl and "none" in args.rl else args.rl or list(RL_AGENTS)
     extra = overrides(args.set)
@@ -58,9 +57,19 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                       tuple(extra.items()))
     cells[0].config()  # a bad key or value fails here, before any cell runs
     out = Path(args.out or f"runs/experiment-{args.preset}")
-    todo = pending(cells, out)
-    _require_extras(todo, args)  # so does a missing extra
+    _require_extras(pending(cells, out), args)  # so does a missing extra
     out.mkdir(parents=True, exist_ok=True)
+    with out_dir_lock(out):  # a second run on ``out`` refuses
+        return _run(args, cells, out, rl, extra)
+
+
+def _run(args: argparse.Namespace, cells: list, out: Path, rl: list[str], extra: dict) -> int:
+    """The matrix into ``out`` (held), its tables, report and runs.jsonl line."""
+    from crl2rt.experiment import latency, speed, tables
+    from crl2rt.experiment.cells import PRESETS
+    from crl2rt.experiment.engine import pending, run_matrix
+
+    todo = pending(cells, out)  # again, now that ``out`` is this run's
     started, started_utc = time.perf_counter(), datetime.now(UTC)
     n_run = len(todo)
     print(f"crl2rt experiment: preset {args.preset} ({PRESETS[args.preset].about}); {len(cells)} "

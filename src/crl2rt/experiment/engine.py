@@ -5,17 +5,22 @@ reports progress through a queue, so the parent shows a bar per running cell and
 Ray (``address``: "auto", "local" or a cluster's address; the ``ray`` extra): each cell a
 ``ray.remote`` task, one CPU each, the same cell function and the same files; the bar moves
 as cells finish. Either way ``on_row(row)`` is called as each cell finishes, and Ctrl-C stops
-the workers and propagates KeyboardInterrupt.
+the workers and propagates KeyboardInterrupt. ``out_dir_lock`` holds an output directory for
+one run, so that a second run on it refuses instead of computing the same cells again.
 """
 
 from __future__ import annotations
 
+import fcntl
 import multiprocessing
 import os
 import queue
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from crl2rt.errors import Crl2rtError
 from crl2rt.experiment.cells import Cell, finished, run_cell, save_cell
 from crl2rt.experiment.pool import interruptible_pool
 from crl2rt.extras import require_extras
@@ -72,6 +77,27 @@ def _split(cells: list[Cell], cells_dir: Path) -> tuple[dict[str, dict], list[Ce
         else:
             rows[cell.name] = row
     return rows, todo
+
+
+@contextmanager
+def out_dir_lock(out_dir: str | Path) -> Iterator[None]:
+    """``out_dir`` held by this process (an flock on ``out_dir/.lock``, which names its pid);
+    Crl2rtError if another holds it. The lock ends with the block, or with the process."""
+    with open(Path(out_dir) / ".lock", "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "its pid unknown"
+            raise Crl2rtError(f"{out_dir} is in use by another crl2rt experiment ({holder}); "
+                              "wait for it to end, or give another --out") from None
+        f.truncate(0)
+        f.write(f"pid {os.getpid()}\n")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def pending(cells: list[Cell], out_dir: str | Path) -> list[Cell]:
