@@ -66,6 +66,23 @@ def test_seed_reproduces_and_reset_restarts(cfg):
     assert not np.array_equal(a, _trace(cfg, 5000, seed=12))
 
 
+def test_the_draws_are_those_of_generator_choice_on_the_same_stream(cfg):
+    """The CPG draws from its precomputed cdf; numpy's Generator.choice(n, p=probs) on a
+    generator of the same seed, call for call, is the reference (so every documented reference
+    schedule, drawn by choice before, is drawn again)."""
+    for seed in range(20):
+        cpg = CPG(cfg, seed=seed)
+        reference = np.random.default_rng(seed)
+        drawn = [cpg._draws[0]]
+        expected = [int(reference.choice(len(cpg.values), p=cpg.probs))]
+        for hold in range(1, 200):
+            cpg._draw(hold)
+            drawn.append(cpg._draws[hold % 2])
+            expected.append(int(reference.choice(len(cpg.values), p=cpg.probs)))
+        assert drawn == expected
+        assert len(set(drawn)) > 3
+
+
 def test_hold_draw_names_the_amplitude_each_hold_settles_at(cfg):
     cpg = CPG(cfg, seed=4)
     hold, draws = cpg.hold_steps, set()

@@ -20,6 +20,7 @@ from crl2rt.config import Config
 from crl2rt.errors import ConfigError
 
 N_WINGS = 4
+DRAW_BLOCK = 1024  # amplitude draws made at once: one per hold, 512 s of plant time
 
 
 def amplitude_table(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -47,6 +48,13 @@ class CPG:
         self._phase_cycles = self.phases / (2 * math.pi)
         self.hold_steps = max(1, int(round(cfg.reference.amplitude_hold_s / self.dt)))
         self.values, self.probs = amplitude_table(cfg)
+        # Generator.choice(n, p=probs) is the searchsorted of one uniform in the cdf: here the
+        # cdf is made once and the uniforms are drawn DRAW_BLOCK at a time, the same stream
+        # (random(n) is n calls of random()), so the draws are choice's. One call per hold
+        # into NumPy, its code cold by then, took 40-70 µs: the edge path's p99.9.
+        self._cdf = self.probs.cumsum()
+        self._cdf /= self._cdf[-1]
+        self._value_of = self.values.tolist()
         self.lookahead = max(1, cfg.task.horizon if lookahead is None else lookahead)
         self._seed = cfg.seed if seed is None else seed
         self._ring = np.zeros((2 * (self.lookahead + 1), N_WINGS))  # doubled ring: window is a slice
@@ -64,6 +72,8 @@ class CPG:
         if seed is not None:
             self._seed = seed
         self.rng = np.random.default_rng(self._seed)
+        self._ahead: list[int] = []  # draws made ahead, in stream order
+        self._taken = 0
         self._amp[:] = self._draw(0)
         self._pending[:] = np.nan
         self._cycle_prev[:] = self._phase_cycles - 1e-12
@@ -74,16 +84,20 @@ class CPG:
             self._generate_next()
 
     def _draw(self, hold: int) -> float:
-        index = int(self.rng.choice(len(self.values), p=self.probs))  # the same stream as values
+        if self._taken == len(self._ahead):
+            self._ahead = self._cdf.searchsorted(self.rng.random(DRAW_BLOCK), side="right").tolist()
+            self._taken = 0
+        index = self._ahead[self._taken]
+        self._taken += 1
         self._draws[hold % 2] = index
-        return float(self.values[index])
+        return self._value_of[index]
 
     def _generate_next(self) -> None:
         n = self._generated + 1
-        if n > 0 and n % self.hold_steps == 0:
-            self._pending[:] = self._draw(n // self.hold_steps)
+        hold, into = divmod(n, self.hold_steps)
+        draw = self._draw(hold) if n > 0 and into == 0 else math.nan
         _generate(n, self.freq * self.dt, self._phase_cycles, self._cycle_prev, self._pending,
-                  self._amp, self._ring, n % (self.lookahead + 1), self.lookahead + 1)
+                  draw, self._amp, self._ring, n % (self.lookahead + 1), self.lookahead + 1)
         self._generated = n
 
     def advance(self) -> None:
@@ -121,8 +135,13 @@ class CPG:
 
 @numba.njit(cache=True)
 def _generate(n: int, cycles_per_step: float, phase_cycles: np.ndarray, cycle_prev: np.ndarray,
-              pending: np.ndarray, amp: np.ndarray, ring: np.ndarray, slot: int, half: int) -> None:
-    """Command of step n into both halves of the doubled ring; adopt pending amplitudes."""
+              pending: np.ndarray, draw: float, amp: np.ndarray, ring: np.ndarray, slot: int,
+              half: int) -> None:
+    """Command of step n into both halves of the doubled ring; a new ``draw`` (nan: none) is
+    pending for every wing, and a pending amplitude is adopted at the wing's upward crossing."""
+    if not math.isnan(draw):
+        for i in range(N_WINGS):
+            pending[i] = draw
     elapsed = cycles_per_step * n
     for i in range(N_WINGS):
         cycle = elapsed + phase_cycles[i]
