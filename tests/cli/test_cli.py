@@ -306,3 +306,15 @@ def test_bench_trainer_without_torch_says_install_the_cloud_extra(monkeypatch, c
     monkeypatch.setitem(sys.modules, "torch", None)
     assert main(["bench", "trainer", "--updates", "5"]) == 2
     assert "crl2rt bench trainer needs torch: install crl2rt[cloud]" in capsys.readouterr().err
+
+
+def test_the_demo_takes_the_real_time_layout_by_default_where_permitted_but_in_lockstep():
+    from crl2rt.cli.main import build_parser, demo_rt
+    from crl2rt.ops.scheduling import can_realtime
+
+    def rt(*argv):
+        return demo_rt(build_parser().parse_args(["demo", *argv]))
+
+    assert rt() == rt("--pacing", "realtime") == can_realtime()  # sync is the default pacing
+    assert rt("--pacing", "lockstep") is False and rt("--no-rt") is False
+    assert rt("--pacing", "lockstep", "--rt") is True

@@ -49,6 +49,15 @@ def cmd_baselines(args: argparse.Namespace) -> int:
 
 
 
+def demo_rt(args: argparse.Namespace) -> bool:
+    """``--rt`` / ``--no-rt``, else the real-time layout wherever SCHED_FIFO is permitted, but in
+    lockstep (there the trainer takes the CPU the loop leaves). In sync it keeps the edge's tail
+    down: the loop on its own CPU, the trainer that sets the pace on the other."""
+    from crl2rt.ops.scheduling import can_realtime
+
+    return args.rt if args.rt is not None else args.pacing != "lockstep" and can_realtime()
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from datetime import datetime
 
@@ -56,12 +65,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     from crl2rt.config.record import check_writable
     from crl2rt.ops.demo import run_demo
-    from crl2rt.ops.scheduling import can_realtime
     from crl2rt.plots import plot_demo
 
     run_dir = check_writable(args.out or Path("runs") / datetime.now().strftime("demo-%Y%m%d-%H%M%S"))
     sets = [*args.set, *([f"seed={args.seed}"] if args.seed is not None else [])]
-    rt = args.rt if args.rt is not None else (args.pacing == "realtime" and can_realtime())
+    rt = demo_rt(args)
     with progress_bar(args.steps, "demo", "step", disable=args.json or args.quiet) as bar:
         def progress(status: dict) -> None:
             plant, edge, cloud = (status.get(r, {}) for r in ("plant", "edge", "cloud"))
@@ -247,8 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--rt", action=argparse.BooleanOptionalAction, default=None,
                       help="real-time layout: plant and edge pinned to the last CPU under SCHED_FIFO "
                       "(edge above plant), the cloud on the others; needs root or CAP_SYS_NICE "
-                      "(default: on in realtime pacing wherever SCHED_FIFO is permitted; --no-rt "
-                      "to run every role where the OS puts it)")
+                      "(default: on in sync and realtime pacing wherever SCHED_FIFO is permitted; "
+                      "--no-rt to run every role where the OS puts it)")
     demo.add_argument("--seed", type=int, default=None,
                       help="seed (default: seed from the config; the same on every role)")
     demo.add_argument("--config", default=None, metavar="YAML",
