@@ -308,7 +308,7 @@ def test_bench_trainer_without_torch_says_install_the_cloud_extra(monkeypatch, c
     assert "crl2rt bench trainer needs torch: install crl2rt[cloud]" in capsys.readouterr().err
 
 
-def test_the_demo_takes_the_real_time_layout_by_default_where_permitted_but_in_lockstep():
+def test_the_demo_takes_the_real_time_layout_by_default_where_permitted_except_in_lockstep():
     from crl2rt.cli.main import build_parser, demo_rt
     from crl2rt.ops.scheduling import can_realtime
 

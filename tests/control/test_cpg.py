@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crl2rt.control.cpg import CPG, amplitude_table
+from crl2rt.control.cpg import CPG, DRAW_BLOCK, amplitude_table
 from crl2rt.errors import ConfigError
 
 
@@ -70,12 +70,12 @@ def test_the_draws_are_those_of_generator_choice_on_the_same_stream(cfg):
     """The CPG draws from its precomputed cdf; numpy's Generator.choice(n, p=probs) on a
     generator of the same seed, call for call, is the reference (so every documented reference
     schedule, drawn by choice before, is drawn again)."""
-    for seed in range(20):
+    for seed in range(8):  # past DRAW_BLOCK: the block is drawn again from the same stream
         cpg = CPG(cfg, seed=seed)
         reference = np.random.default_rng(seed)
         drawn = [cpg._draws[0]]
         expected = [int(reference.choice(len(cpg.values), p=cpg.probs))]
-        for hold in range(1, 200):
+        for hold in range(1, 2 * DRAW_BLOCK + 100):
             cpg._draw(hold)
             drawn.append(cpg._draws[hold % 2])
             expected.append(int(reference.choice(len(cpg.values), p=cpg.probs)))

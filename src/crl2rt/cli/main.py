@@ -48,11 +48,10 @@ def cmd_baselines(args: argparse.Namespace) -> int:
     return 0
 
 
-
 def demo_rt(args: argparse.Namespace) -> bool:
-    """``--rt`` / ``--no-rt``, else the real-time layout wherever SCHED_FIFO is permitted, but in
-    lockstep (there the trainer takes the CPU the loop leaves). In sync it keeps the edge's tail
-    down: the loop on its own CPU, the trainer that sets the pace on the other."""
+    """``--rt`` / ``--no-rt``, else the real-time layout wherever SCHED_FIFO is permitted, except
+    in lockstep (there the trainer takes the CPU the loop leaves). In sync it keeps the edge's
+    tail down: the loop on its own CPU, the trainer that sets the pace on the other."""
     from crl2rt.ops.scheduling import can_realtime
 
     return args.rt if args.rt is not None else args.pacing != "lockstep" and can_realtime()

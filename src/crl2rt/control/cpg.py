@@ -6,7 +6,8 @@ by a normal pdf around the nominal) and each wing adopts it at its next upward z
 so the command stays continuous. ``hold_draw`` names the current hold's draw by its index in
 ``values``: the performance guard keeps the classical controller's cost per amplitude. The
 generator runs ``lookahead`` steps ahead so the state can carry future commands (Eq. 76); it
-is seeded, and sequential in the step index.
+is seeded, and sequential in the step index. The draws are ``Generator.choice``'s on the same
+stream, made ``DRAW_BLOCK`` at a time so that no hold's step calls into NumPy.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from crl2rt.config import Config
 from crl2rt.errors import ConfigError
 
 N_WINGS = 4
-DRAW_BLOCK = 1024  # amplitude draws made at once: one per hold, 512 s of plant time
+DRAW_BLOCK = 1024  # amplitude draws made at once: 1 024 holds (512 s at the default hold)
 
 
 def amplitude_table(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -48,13 +49,12 @@ class CPG:
         self._phase_cycles = self.phases / (2 * math.pi)
         self.hold_steps = max(1, int(round(cfg.reference.amplitude_hold_s / self.dt)))
         self.values, self.probs = amplitude_table(cfg)
-        # Generator.choice(n, p=probs) is the searchsorted of one uniform in the cdf: here the
-        # cdf is made once and the uniforms are drawn DRAW_BLOCK at a time, the same stream
-        # (random(n) is n calls of random()), so the draws are choice's. One call per hold
-        # into NumPy, its code cold by then, took 40-70 µs: the edge path's p99.9.
+        # choice(n, p=probs) is this cdf's searchsorted of random(); random(n) is n of those
         self._cdf = self.probs.cumsum()
         self._cdf /= self._cdf[-1]
-        self._value_of = self.values.tolist()
+        self._values_list = self.values.tolist()
+        self._ahead: list[int] = []  # draws made ahead, in stream order (from reset)
+        self._taken = 0
         self.lookahead = max(1, cfg.task.horizon if lookahead is None else lookahead)
         self._seed = cfg.seed if seed is None else seed
         self._ring = np.zeros((2 * (self.lookahead + 1), N_WINGS))  # doubled ring: window is a slice
@@ -72,8 +72,7 @@ class CPG:
         if seed is not None:
             self._seed = seed
         self.rng = np.random.default_rng(self._seed)
-        self._ahead: list[int] = []  # draws made ahead, in stream order
-        self._taken = 0
+        self._ahead, self._taken = [], 0
         self._amp[:] = self._draw(0)
         self._pending[:] = np.nan
         self._cycle_prev[:] = self._phase_cycles - 1e-12
@@ -90,7 +89,7 @@ class CPG:
         index = self._ahead[self._taken]
         self._taken += 1
         self._draws[hold % 2] = index
-        return self._value_of[index]
+        return self._values_list[index]
 
     def _generate_next(self) -> None:
         n = self._generated + 1
