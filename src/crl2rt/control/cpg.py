@@ -53,8 +53,6 @@ class CPG:
         self._cdf = self.probs.cumsum()
         self._cdf /= self._cdf[-1]
         self._values_list = self.values.tolist()
-        self._ahead: list[int] = []  # draws made ahead, in stream order (from reset)
-        self._taken = 0
         self.lookahead = max(1, cfg.task.horizon if lookahead is None else lookahead)
         self._seed = cfg.seed if seed is None else seed
         self._ring = np.zeros((2 * (self.lookahead + 1), N_WINGS))  # doubled ring: window is a slice
@@ -72,7 +70,8 @@ class CPG:
         if seed is not None:
             self._seed = seed
         self.rng = np.random.default_rng(self._seed)
-        self._ahead, self._taken = [], 0
+        self._ahead: list[int] = []  # draws made ahead, in stream order
+        self._taken = 0
         self._amp[:] = self._draw(0)
         self._pending[:] = np.nan
         self._cycle_prev[:] = self._phase_cycles - 1e-12
@@ -93,8 +92,7 @@ class CPG:
 
     def _generate_next(self) -> None:
         n = self._generated + 1
-        hold, into = divmod(n, self.hold_steps)
-        draw = self._draw(hold) if n > 0 and into == 0 else math.nan
+        draw = self._draw(n // self.hold_steps) if n > 0 and n % self.hold_steps == 0 else math.nan
         _generate(n, self.freq * self.dt, self._phase_cycles, self._cycle_prev, self._pending,
                   draw, self._amp, self._ring, n % (self.lookahead + 1), self.lookahead + 1)
         self._generated = n
