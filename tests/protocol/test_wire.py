@@ -6,11 +6,12 @@ import contextlib
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from crl2rt.errors import ProtocolError
 from crl2rt.protocol import chunks, messages, wire
+from crl2rt.protocol import rows as tr
 
 from .vectors import VECTORS
 
@@ -95,6 +96,28 @@ def test_transitions_round_trip(items):
     assert wire.HEADER_SIZE + len(payload) <= wire.MAX_DATAGRAM
     back = messages.decode_transitions(payload, 80)
     assert back.tobytes() == rows.tobytes()
+
+
+@given(st.lists(st.tuples(st.integers(0, messages.MAX_STEP), st.integers(0, messages.MAX_VERSION),
+                          st.integers(0, 4), st.integers(0, 1), st.floats(0.0, 1e39),
+                          st.floats(-1e39, 1e39)),
+                min_size=0, max_size=4))
+@settings(deadline=None)  # the first example loads (or compiles) the kernel
+def test_pack_rows_gives_numpy_s_own_field_casts(items):
+    layout = tr.TransitionLayout(80)
+    flat = np.zeros((len(items), layout.width))
+    for row, (step, version, source, damage, cost, x) in zip(flat, items, strict=True):
+        row[tr.STEP], row[tr.VERSION], row[tr.SOURCE], row[tr.DAMAGE] = step, version, source, damage
+        row[tr.COST] = cost
+        row[layout.state] = x * np.linspace(-1, 1, 80)  # float32 overflow, rounding, subnormals
+        row[layout.action] = x * np.array([1e-40, -0.3, 1.0, -1.0])
+    expected = np.zeros(len(items), dtype=messages.row_dtype(80))
+    for name, index in (("step", tr.STEP), ("version", tr.VERSION), ("source", tr.SOURCE),
+                        ("damage", tr.DAMAGE), ("cost", tr.COST), ("state", layout.state),
+                        ("action", layout.action)):
+        expected[name] = flat[:, index]
+    got = messages.pack_rows(flat, layout, np.ones(len(items), dtype=messages.row_dtype(80)))
+    assert got.tobytes() == expected.tobytes()
 
 
 def test_four_rows_of_the_default_state_fit_one_datagram():

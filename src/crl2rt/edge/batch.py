@@ -33,6 +33,7 @@ class RowBatch:
         self.count = 0
         self.amended = 0  # rows whose action was rewritten to the one the plant applied
         self.dropped = 0  # rows dropped: the applied action could not be written in their terms
+        self.wire()  # the packing kernel compiled (or loaded) now, not at the edge's first flush
 
     @property
     def full(self) -> bool:

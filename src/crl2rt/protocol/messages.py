@@ -30,6 +30,7 @@ from __future__ import annotations
 import struct
 
 import msgpack
+import numba
 import numpy as np
 
 from crl2rt.errors import ProtocolError
@@ -155,15 +156,27 @@ def decode_transitions(payload, state_dim: int) -> np.ndarray:
 
 def pack_rows(flat: np.ndarray, layout: tr.TransitionLayout, out: np.ndarray) -> np.ndarray:
     """The edge's float64 transition rows (protocol/rows.py), shape (n, width), into the n wire
-    rows ``out``; returns ``out``."""
-    out["step"] = flat[:, tr.STEP]
-    out["version"] = flat[:, tr.VERSION]
-    out["source"] = flat[:, tr.SOURCE]
-    out["damage"] = flat[:, tr.DAMAGE]
-    out["cost"] = flat[:, tr.COST]
-    out["state"] = flat[:, layout.state]
-    out["action"] = flat[:, layout.action]
+    rows ``out``; returns ``out``. One compiled pass (seven NumPy field assignments took 5.6 µs
+    for a batch of four, on every fourth reading of the edge: docs/edge.md)."""
+    _pack_rows(flat, out, layout.state.start, layout.state_dim)
     return out
+
+
+@numba.njit(cache=True)
+def _pack_rows(flat: np.ndarray, out: np.ndarray, state0: int, dim: int) -> None:
+    # the casts of NumPy's field assignments: truncation to the integer fields (their values are
+    # whole numbers in range), round-to-nearest to float32
+    for r in range(out.shape[0]):
+        rec = out[r]
+        rec.step = np.uint64(flat[r, tr.STEP])
+        rec.version = np.uint32(flat[r, tr.VERSION])
+        rec.source = np.uint8(flat[r, tr.SOURCE])
+        rec.damage = np.uint8(flat[r, tr.DAMAGE])
+        rec.cost = np.float32(flat[r, tr.COST])
+        for j in range(dim):
+            rec.state[j] = np.float32(flat[r, state0 + j])
+        for j in range(tr.N_ACTIONS):
+            rec.action[j] = np.float32(flat[r, state0 + dim + j])
 
 
 def unpack_rows(rows: np.ndarray, layout: tr.TransitionLayout) -> np.ndarray:

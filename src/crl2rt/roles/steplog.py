@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from crl2rt.protocol import rows as tr
@@ -22,9 +23,19 @@ ACTION = slice(KEPT, KEPT + tr.N_ACTIONS)  # then the row's action, its last fie
 RECENT = 400  # control steps before a damage event whose sources are counted in its record
 
 
+@numba.njit(cache=True)
+def _keep(table: np.ndarray, i: int, row: np.ndarray) -> None:
+    """The row's first ``KEPT`` fields and its action (its last fields) into ``table[i]``."""
+    for j in range(KEPT):
+        table[i, j] = row[j]
+    for j in range(tr.N_ACTIONS):
+        table[i, KEPT + j] = row[row.shape[0] - tr.N_ACTIONS + j]
+
+
 class StepLog:
     def __init__(self, capacity: int) -> None:
         self.table = np.zeros((capacity, KEPT + tr.N_ACTIONS), np.float64)
+        _keep(np.zeros((1, KEPT + tr.N_ACTIONS)), 0, np.zeros(KEPT + tr.N_ACTIONS))  # compiled now
         self.n = 0
         self.overflow = 0  # rows made past the capacity
         self.damage_events: list[dict] = []
@@ -34,8 +45,7 @@ class StepLog:
         if i == len(self.table):
             self.overflow += 1
             return
-        self.table[i, :KEPT] = row[:KEPT]
-        self.table[i, ACTION] = row[-tr.N_ACTIONS:]
+        _keep(self.table, i, row)  # one compiled call: two NumPy slice copies took 1.3 µs
         self.n = i + 1
 
     def damage(self, row: np.ndarray, control_step: int, cloud_silent: bool, shielded: int) -> None:
