@@ -4,7 +4,7 @@ Usage: python scripts/edge_path_census.py [--readings 400] [--top 30] [--control
 
 It counts the same on any day, where timings do not: this VM's speed changes by up to 2x
 within minutes. The path is that of ``crl2rt.bench.edge._path``: load1-60hz, the guard's
-margins out of reach and no audits, as ``crl2rt bench edge`` sets them. After a 300-reading
+margins out of reach and no audits (``bench.edge.path_config``). After a 300-reading
 warm-up, ``sys.settrace`` counts the bytecodes that each Python function executes inside the
 edge core's ``receive_datagram`` for each SENSOR datagram. Compiled code (numba kernels, NumPy,
 struct, zlib) counts only as the bytecodes of the call into it. The script prints the total per
@@ -19,7 +19,6 @@ import sys
 from collections import Counter
 
 from crl2rt.bench import edge as be
-from crl2rt.config import load_config
 from crl2rt.control.actor import encode_blob, xavier_weights
 from crl2rt.drivers.inprocess import PLANT
 from crl2rt.roles.edge import EdgeCore
@@ -29,9 +28,7 @@ WARM_UP = 300
 
 def census(controller: str, readings: int) -> tuple[Counter, int]:
     """Bytecodes by function over ``readings`` readings, and the readings counted."""
-    cfg = load_config(condition="load1-60hz").replace(**{
-        "edge.controller": controller, "edge.shield_deg": 0.0, "edge.guard_margin": 100.0,
-        "edge.guard_regress_margin": 100.0, "edge.guard_audit_every_steps": 0})
+    cfg = be.path_config("load1-60hz", controller)
     blob = encode_blob(*xavier_weights(cfg.network.actor_shape(cfg.task.state_dim), cfg.seed))
     counts: Counter = Counter()
     seen = [0]

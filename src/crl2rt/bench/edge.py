@@ -167,16 +167,20 @@ def _torch_available() -> bool:
     return True
 
 
+def path_config(condition: str = "load1-60hz", controller: str = "pid"):
+    """The bench's config: the shield off, so every actor slot runs the actor (a random actor
+    would be shielded often); the guard on, so its step is timed, but with margins neither tier
+    trips at and no audits, so the actor acts on every actor slot."""
+    return load_config(condition=condition).replace(**{"edge.controller": controller,
+                                                       "edge.shield_deg": 0.0,
+                                                       "edge.guard_margin": 100.0,
+                                                       "edge.guard_regress_margin": 100.0,
+                                                       "edge.guard_audit_every_steps": 0})
+
+
 def run(steps: int = 40_000, condition: str = "load1-60hz", controller: str = "pid",
         infer_calls: int = 20_000, progress=None) -> dict[str, Any]:
-    # shield off: every actor slot runs the actor (a random actor would be shielded often);
-    # the guard on, so its step is timed, but with margins neither tier trips at and no
-    # audits: the actor acts on every actor slot
-    cfg = load_config(condition=condition).replace(**{"edge.controller": controller,
-                                                      "edge.shield_deg": 0.0,
-                                                      "edge.guard_margin": 100.0,
-                                                      "edge.guard_regress_margin": 100.0,
-                                                      "edge.guard_audit_every_steps": 0})
+    cfg = path_config(condition, controller)
     shape = cfg.network.actor_shape(cfg.task.state_dim)
     blob = encode_blob(*xavier_weights(shape, cfg.seed))
     _path(cfg, blob, 200)  # compile the kernels before timing
